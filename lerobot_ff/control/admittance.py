@@ -65,7 +65,8 @@ def critical_damping(stiffness: np.ndarray, mass: np.ndarray) -> np.ndarray:
 def pose_error(x_d: np.ndarray, x: np.ndarray, out: np.ndarray) -> np.ndarray:
     """``out = [p_d - p; rotvec(R_d R^T)]`` (m, rad) for poses (6,)."""
     d, m = x_d.tolist(), x.tolist()
-    out[:] = (d[0] - m[0], d[1] - m[1], d[2] - m[2], *rotvec_difference_floats(d[3:], m[3:]))
+    ex, ey, ez = rotvec_difference_floats(d[3:], m[3:])
+    out[:] = (d[0] - m[0], d[1] - m[1], d[2] - m[2], ex, ey, ez)
     return out
 
 
@@ -73,12 +74,8 @@ def integrate_pose(pose: np.ndarray, twist: np.ndarray, dt: float, out: np.ndarr
     """Pose after moving with base-frame twist (6,) for dt s: ``p + v dt``, ``R <- exp(w dt) R``."""
     x, y, z, rx, ry, rz = pose.tolist()
     vx, vy, vz, wx, wy, wz = twist.tolist()
-    out[:] = (
-        x + vx * dt,
-        y + vy * dt,
-        z + vz * dt,
-        *compose_rotvec_floats((wx * dt, wy * dt, wz * dt), (rx, ry, rz)),
-    )
+    qx, qy, qz = compose_rotvec_floats((wx * dt, wy * dt, wz * dt), (rx, ry, rz))
+    out[:] = (x + vx * dt, y + vy * dt, z + vz * dt, qx, qy, qz)
     return out
 
 

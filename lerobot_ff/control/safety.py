@@ -95,11 +95,6 @@ class SafetyLimits:
                 raise ValueError(f"{name} must be a finite positive number or None, got {value}")
 
 
-def _finite(array: np.ndarray) -> bool:
-    """All entries finite (a sum is NaN/inf if any entry is; huge finite values count as unsafe too)."""
-    return math.isfinite(sum(array.tolist()))
-
-
 def _scale_to(x: float, y: float, z: float, limit: float) -> float:
     """Factor (<= 1) that brings the norm of (x, y, z) down to ``limit``."""
     norm = math.sqrt(x * x + y * y + z * z)
@@ -129,8 +124,9 @@ class SafetyLayer:
         self.stop_reason = None
 
     def _flag(self, limit: Limit) -> None:
-        if not self.flags & limit:
-            self.flags |= limit
+        bit = int(limit)  # plain int arithmetic: IntFlag operators cost microseconds
+        if not self.flags & bit:
+            self.flags |= bit
             self.counts[limit.name] += 1
 
     def begin(self) -> None:
@@ -209,44 +205,40 @@ class SafetyLayer:
         """
         if dt != self._dt:
             self._set_period(dt)
-        if not rest and not _finite(target):
+        v = target.tolist()
+        if not rest and not math.isfinite(sum(v)):  # a sum is NaN/inf if any entry is (or overflows)
             self._flag(Limit.NONFINITE)
             rest = True
-        v = [0.0] * 6 if rest else target.tolist()
+        if rest:
+            v = [0.0] * 6
         p = position.tolist()
         position_ok = math.isfinite(p[0] + p[1] + p[2])
         if position_ok:
-            self._clip_workspace(v, p, dt, braking=True)
-
-        for start, (cap, flag) in ((0, self._linear_cap), (3, self._angular_cap)):
-            x, y, z = v[start], v[start + 1], v[start + 2]
-            norm = math.sqrt(x * x + y * y + z * z)
-            if norm > cap:
-                scale = cap / norm
-                v[start], v[start + 1], v[start + 2] = x * scale, y * scale, z * scale
-                self._flag(flag)
-
+            braking_free, free = self._free_speeds(p, dt)
+            if max(abs(v[0]), abs(v[1]), abs(v[2])) > braking_free:
+                self._clip_workspace(v, p, dt, braking=True)
         prev = previous.tolist()
-        for start, max_change in ((0, self._linear_change), (3, self._angular_change)):
-            dx, dy, dz = (
-                v[start] - prev[start],
-                v[start + 1] - prev[start + 1],
-                v[start + 2] - prev[start + 2],
-            )
-            change = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if change > max_change:
-                scale = max_change / change
-                v[start], v[start + 1], v[start + 2] = (
-                    prev[start] + dx * scale,
-                    prev[start + 1] + dy * scale,
-                    prev[start + 2] + dz * scale,
-                )
-                self._flag(Limit.ACCELERATION)
-
-        if position_ok:
+        self._cap_group(v, prev, 0, self._linear_cap, self._linear_change)
+        self._cap_group(v, prev, 3, self._angular_cap, self._angular_change)
+        if position_ok and max(abs(v[0]), abs(v[1]), abs(v[2])) > free:
             self._clip_workspace(v, p, dt, braking=False)
         self.output[:] = v
         return self.output
+
+    def _cap_group(
+        self, v: list[float], prev: list[float], start: int, cap: tuple[float, Limit], max_change: float
+    ) -> None:
+        """Speed (or step) cap, then acceleration limit, of ``v[start:start + 3]`` against ``prev``."""
+        a, b, c = start, start + 1, start + 2
+        scale = _scale_to(v[a], v[b], v[c], cap[0])
+        if scale < 1.0:
+            v[a], v[b], v[c] = v[a] * scale, v[b] * scale, v[c] * scale
+            self._flag(cap[1])
+        dx, dy, dz = v[a] - prev[a], v[b] - prev[b], v[c] - prev[c]
+        scale = _scale_to(dx, dy, dz, max_change)
+        if scale < 1.0:
+            v[a], v[b], v[c] = prev[a] + dx * scale, prev[b] + dy * scale, prev[c] + dz * scale
+            self._flag(Limit.ACCELERATION)
 
     def _set_period(self, dt: float) -> None:
         """Per-tick caps for a control period dt (s): speed or step, whichever is tighter."""
@@ -262,6 +254,18 @@ class SafetyLayer:
         )
         self._linear_change = lim.max_linear_accel_mps2 * dt
         self._angular_change = lim.max_angular_accel_radps2 * dt
+
+    def _free_speeds(self, p: list[float], dt: float) -> tuple[float, float]:
+        """Per-axis speeds (m/s) that no wall clips at position p (m): (with braking, without).
+
+        Both bounds of :meth:`_clip_workspace` grow with the room to the wall, so below the bound
+        of the nearest wall no axis is clipped and the per-axis pass can be skipped (most ticks).
+        """
+        (x, y, z), low, high = p, self._low, self._high
+        room = min(x - low[0], high[0] - x, y - low[1], high[1] - y, z - low[2], high[2] - z)
+        if room <= 0.0:
+            return 0.0, 0.0
+        return min(room / dt, math.sqrt(2.0 * self._axis_decel * room)), room / dt
 
     def _clip_workspace(self, v: list[float], p: list[float], dt: float, braking: bool) -> None:
         """Limit v[0:3] (m/s) so the TCP at p (m) does not leave the box within the next tick and,

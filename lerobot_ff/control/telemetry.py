@@ -36,7 +36,8 @@ class TelemetryLog:
 
     def _new_chunk(self) -> dict[str, np.ndarray]:
         n = self.chunk_rows
-        chunk = {name: np.zeros((n, 6)) for name in VECTOR_FIELDS}
+        # One (n, 7, 6) block for the vector fields: a tick is one row store, not seven.
+        chunk = {"vectors": np.zeros((n, len(VECTOR_FIELDS), 6))}
         chunk["t"] = np.zeros(n)
         chunk["limit_flags"] = np.zeros(n, dtype=np.int64)
         chunk["gripper_d"] = np.zeros(n)
@@ -66,24 +67,24 @@ class TelemetryLog:
                 self._chunks.pop(0)
                 self.dropped_rows += self.chunk_rows
         chunk, row = self._chunks[-1], self._row
+        chunk["vectors"][row] = (x_d, xd_d, xdd_d, x, xd, wrench, command)  # VECTOR_FIELDS order
         chunk["t"][row] = t
-        chunk["x_d"][row] = x_d
-        chunk["xd_d"][row] = xd_d
-        chunk["xdd_d"][row] = xdd_d
-        chunk["x"][row] = x
-        chunk["xd"][row] = xd
-        chunk["wrench"][row] = wrench
-        chunk["command"][row] = command
         chunk["limit_flags"][row] = limit_flags
         chunk["gripper_d"][row] = gripper_d
         self._row = row + 1
 
     def arrays(self, t0: float = 0.0) -> dict[str, np.ndarray]:
         """All rows as new arrays, ``t`` shifted to seconds since ``t0`` (s, driver clock)."""
-        out = {}
-        for name in self._chunks[0]:
-            parts = [chunk[name] for chunk in self._chunks[:-1]] + [self._chunks[-1][name][: self._row]]
-            out[name] = np.concatenate(parts)
+        # Read the chunk list and row count once: a tick appending meanwhile (another thread)
+        # must not leave the fields with different lengths.
+        chunks, rows = list(self._chunks), self._row
+        joined = {}
+        for name in chunks[0]:
+            parts = [chunk[name] for chunk in chunks[:-1]] + [chunks[-1][name][:rows]]
+            joined[name] = np.concatenate(parts)
+        vectors = joined.pop("vectors")
+        out = {name: np.ascontiguousarray(vectors[:, k]) for k, name in enumerate(VECTOR_FIELDS)}
+        out.update(joined)
         out["t"] = out["t"] - t0
         return out
 

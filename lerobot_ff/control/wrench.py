@@ -91,6 +91,7 @@ class WrenchConditioner:
         self._bias_sum = np.zeros(6)
         self._bias_count = 0
         self._band = self.deadband.tolist()
+        self._no_band = not any(self._band)
         self._filtered = [0.0] * 6  # low-pass state, plain floats
         self._primed = False
         self._raw = np.zeros(6)
@@ -104,6 +105,16 @@ class WrenchConditioner:
         if self.bias_samples:
             self.bias[:] = 0.0
 
+    def _passthrough(self) -> bool:
+        """True when a sample only needs its bias removed: base frame, no payload, filter or band."""
+        return (
+            self._bias_count >= self.bias_samples
+            and self.payload is None
+            and self.cutoff_hz is None
+            and self._no_band
+            and self.frame == "base"
+        )
+
     @property
     def zeroing(self) -> bool:
         """True while the bias is still being estimated (output is zero then)."""
@@ -114,6 +125,12 @@ class WrenchConditioner:
 
         Returns the conditioner's output buffer (overwritten by the next call).
         """
+        if self._passthrough():
+            # Nothing but the bias to apply: one subtraction instead of the general path (500 Hz).
+            output = np.subtract(wrench, self.bias, out=self.output)
+            if math.isfinite(sum(output.tolist())):
+                return output
+            # Non-finite samples take the general path, whose dead band maps NaN to 0.
         raw = self._raw
         raw[:] = wrench
         if self.payload is not None:

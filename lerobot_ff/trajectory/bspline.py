@@ -160,7 +160,8 @@ class StreamingBSpline:
 
     Hot path: the last ``lookahead + 6`` points live in a ring buffer (a segment needing an older
     point raises ``ValueError``); a segment's power-basis coefficients are computed once, so a
-    sample is one small matrix product whose ``(3, dim)`` result the caller owns.
+    sample is one small matrix product whose ``(3, dim)`` result the caller owns
+    (:meth:`sample_array`).
     """
 
     def __init__(self, h: float, dim: int, lookahead: int = 2, max_point_step=None):
@@ -239,8 +240,13 @@ class StreamingBSpline:
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity (1/s) and acceleration (1/s^2), each ``(dim,)``, at time ``t`` (s)."""
+        values = self.sample_array(t)
+        return values[0], values[1], values[2]
+
+    def sample_array(self, t: float) -> np.ndarray:
+        """Rows position, velocity (1/s), acceleration (1/s^2) of a new ``(3, dim)`` array at ``t`` (s)."""
         if self.t0 is None:
-            raise RuntimeError("StreamingBSpline.sample() before reset(point, t0)")
+            raise RuntimeError("StreamingBSpline sampled before reset(point, t0)")
         s = (t - self.t0) / self.h
         if not math.isfinite(s):
             raise ValueError(f"sample time must be finite (s), got {t}")
@@ -261,5 +267,4 @@ class StreamingBSpline:
         powers[6] = 2.0 * u / h
         powers[7] = 3.0 * u * u / h
         powers[11] = 6.0 * u / (h * h)
-        out = self._powers @ self._coefficients
-        return out[0], out[1], out[2]
+        return self._powers.dot(self._coefficients)  # ndarray.dot: half the call cost of `@` here

@@ -194,14 +194,17 @@ class SplineReference:
         self._last_update_time = t
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        pose, velocity, acceleration = self.spline.sample(t)
-        phi, phi_rate = pose[3:].tolist(), velocity[3:].tolist()
+        values = self.spline.sample_array(t)  # rows: pose, rotvec rates, rotvec accelerations
+        pose, rate, rate_of_rate = values.tolist()
         if self.acceleration_feedforward:
-            velocity[3:], acceleration[3:] = angular_rates_floats(phi, phi_rate, acceleration[3:].tolist())
+            omega, alpha = angular_rates_floats(pose[3:], rate[3:], rate_of_rate[3:])
+            # Element stores: cheaper than slice assignments of tuples at 500 Hz.
+            values[2, 3], values[2, 4], values[2, 5] = alpha
         else:
-            velocity[3:] = angular_rates_floats(phi, phi_rate)[0]
-            acceleration[:] = 0.0
-        return pose, velocity, acceleration
+            omega = angular_rates_floats(pose[3:], rate[3:])[0]
+            values[2] = 0.0
+        values[1, 3], values[1, 4], values[1, 5] = omega
+        return values[0], values[1], values[2]
 
 
 class StreamReference:

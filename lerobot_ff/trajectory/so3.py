@@ -303,28 +303,31 @@ def rotvec_acc_to_angular_acceleration(rotvec, rotvec_rate, rotvec_acc) -> np.nd
     )
 
 
-def _cross3(u, v):
-    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-
-
 def angular_rates_floats(r, rd, rdd=None):
     """Plain-float ``(J_l(r) r', J_l(r) r'' + dJ_l/dt r')`` for sequences of three floats.
 
-    The acceleration is None when ``rdd`` is None.
+    The acceleration is None when ``rdd`` is None. The cross products are written out: helper
+    calls and generator expressions would cost more than the arithmetic at 500 Hz.
     """
-    a, b, c, e = _jacobian_coefficients(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    r_x_rd = _cross3(r, rd)
-    r_r_rd = _cross3(r, r_x_rd)
-    omega = tuple(rd[k] + a * r_x_rd[k] + b * r_r_rd[k] for k in range(3))
+    rx, ry, rz = r
+    vx, vy, vz = rd
+    a, b, c, e = _jacobian_coefficients(rx * rx + ry * ry + rz * rz)
+    # u = r x r', w = r x (r x r')
+    ux, uy, uz = ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx
+    wx, wy, wz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+    omega = (vx + a * ux + b * wx, vy + a * uy + b * wy, vz + a * uz + b * wz)
     if rdd is None:
         return omega, None
-    r_dot_rd = r[0] * rd[0] + r[1] * rd[1] + r[2] * rd[2]
-    r_x_rdd = _cross3(r, rdd)
-    r_r_rdd = _cross3(r, r_x_rdd)
-    rd_r_rd = _cross3(rd, r_x_rd)
+    qx, qy, qz = rdd
+    r_dot_rd = rx * vx + ry * vy + rz * vz
+    # f = r x r'', g = r x (r x r''), k = r' x (r x r')
+    fx, fy, fz = ry * qz - rz * qy, rz * qx - rx * qz, rx * qy - ry * qx
+    gx, gy, gz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+    kx, ky, kz = vy * uz - vz * uy, vz * ux - vx * uz, vx * uy - vy * ux
     cc, ee = r_dot_rd * c, r_dot_rd * e
-    alpha = tuple(
-        rdd[k] + a * r_x_rdd[k] + b * r_r_rdd[k] + cc * r_x_rd[k] + ee * r_r_rd[k] + b * rd_r_rd[k]
-        for k in range(3)
+    alpha = (
+        qx + a * fx + b * gx + cc * ux + ee * wx + b * kx,
+        qy + a * fy + b * gy + cc * uy + ee * wy + b * ky,
+        qz + a * fz + b * gz + cc * uz + ee * wz + b * kz,
     )
     return omega, alpha

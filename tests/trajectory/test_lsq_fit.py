@@ -47,10 +47,14 @@ def test_fit_matches_scipy_make_lsq_spline(seed, num_points, samples_per_segment
     fit = fit_uniform_cubic(t, y, t0, h, num_points)
     order = np.argsort(t)
     knots = fit.spline.to_scipy().t
+    # Normal equations lose accuracy as eps * cond(A)^2; nearly square problems (4 points, 4
+    # samples) reach cond ~1e4, where 1e-8 alone is too tight (seed 3635: 1.9e-8).
+    condition = np.linalg.cond(dense_design(t, t0, h, num_points))
+    tolerance = max(1e-8, 10 * np.finfo(float).eps * condition**2)
     for method in ("qr", "norm-eq"):
         reference = make_lsq_spline(t[order], y[order], knots, k=3, method=method).c
         relative = np.max(np.abs(fit.spline.control_points - reference)) / np.max(np.abs(reference))
-        assert relative <= 1e-8, (method, relative)
+        assert relative <= tolerance, (method, relative, condition)
 
 
 @SETTINGS
