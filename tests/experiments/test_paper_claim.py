@@ -11,8 +11,8 @@ time on a shared 2-core machine (0.6-0.9 s per episode), so the test takes about
 process: on this machine two worker processes were slower (each spawns and imports LeRobot, and
 the cores are shared).
 
-Status (docs/EXPERIMENTS.md has the numbers and the investigation): everything holds except the
-time ratio, 0.79 with today's operator (finite difference 8.42 s vs baseline 10.61 s).
+Measured (docs/EXPERIMENTS.md has the table): finite difference 6.80 s vs baseline 9.63 s (0.71),
+100 % success each, force peak 10.1 N vs 16.0 N, transfer RMS 0.15 mm for spline + acceleration.
 """
 
 from __future__ import annotations
@@ -54,13 +54,6 @@ def test_baseline_and_finite_difference_both_succeed(summary):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap (issue 4 stays open): finite difference at 15 Hz takes 0.79x the baseline's time, "
-    "not <= 0.75x, with today's ff_scripted (it perceives only at the publication rate and never slows "
-    "for a trailing robot); docs/EXPERIMENTS.md has the numbers and the investigation. strict: the day "
-    "it holds, this marker must go.",
-)
 def test_finite_difference_feedforward_takes_at_most_three_quarters_of_the_baselines_time(summary):
     by_controller, table = summary
     base, fd = by_controller["position"], by_controller["finite_difference"]

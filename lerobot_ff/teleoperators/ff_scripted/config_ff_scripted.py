@@ -22,7 +22,8 @@ class FfScriptedConfig(TeleoperatorConfig):
     # reference_mode "stream"). Through get_action the robot sees at most one target per call:
     # record at --dataset.fps = rate_hz (and ur_ff action_fps = rate_hz) for a clean rate study.
     rate_hz: float | None = 15.0
-    # How old what the operator acts on is (human visual reaction time).
+    # How old what the operator acts on is (human visual reaction time). Whatever the rate, it looks
+    # and decides every 10 ms of simulated time (pose targets; B-spline points: at every knot).
     reaction_delay_s: float = 0.2
     # "pose": pose targets (ur_ff modes position, finite_difference); "bspline": control points for
     # ur_ff's spline mode (knots 1 / rate_hz apart, ``lookahead`` knots ahead).

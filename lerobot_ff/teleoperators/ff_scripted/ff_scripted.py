@@ -7,15 +7,20 @@ connected driver of the process (the stock CLIs connect the teleoperator first a
 two). Each perception reads the TCP pose (``read_state``), the cube pose and the gripper from it,
 on the simulated clock, which lock-step and real time share.
 
-Outputs: ``get_action()`` returns ``ur_ff``'s action keys (the pose target or B-spline control
-point, and the gripper). With ``attach(robot, stream=True)`` the operator also feeds the robot's
-``feed_stream`` at ``rate_hz`` (every control period when None) from the driver's period hook, so
-the robot gets references at the operator's rate whatever rate the recording runs at.
+The operator looks and decides from the driver's period hook (every control period, on the
+simulated clock, in lock-step and in real time alike), so how often ``get_action`` is called does
+not limit how quickly it reacts. Outputs: ``get_action()`` publishes and returns ``ur_ff``'s action
+keys (the pose target or B-spline control point, and the gripper). With
+``attach(robot, stream=True)`` the operator instead publishes from the period hook and feeds the
+robot's ``feed_stream`` at ``rate_hz`` (every control period when None), so the robot gets
+references at the operator's rate whatever rate the recording runs at. The hook runs in the
+control thread in real time; a lock keeps it and ``get_action`` apart.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 import weakref
 from functools import cached_property
 from typing import Any
@@ -56,6 +61,7 @@ class FfScripted(Teleoperator):
         self.operator: ScriptedOperator | None = None
         self._driver = None
         self._stream_robot = None
+        self._lock = threading.Lock()  # the period hook (control thread) vs get_action
         self._connected = False
         self._action_rotvec = RotvecUnwrapper()  # recorded actions stay continuous through |r| = pi
         self._trial_start: float | None = None
@@ -102,9 +108,8 @@ class FfScripted(Teleoperator):
     def attach(self, robot: Any, stream: bool = False) -> None:
         """Watch ``robot`` (a ``ur_ff`` robot with the mujoco backend, or a ``MujocoDriver``; None to
         let go). With ``stream`` the operator also feeds ``robot.feed_stream`` at its rate."""
-        if self._stream_robot is not None and self._driver is not None:
-            self._driver.period_hooks.remove(self._on_period)
-        self._driver, self._stream_robot = None, None
+        self._use(None)
+        self._stream_robot = None
         if robot is None:
             return
         driver = getattr(robot, "driver", robot)
@@ -117,16 +122,16 @@ class FfScripted(Teleoperator):
         self._use(driver)
         if stream:
             self._stream_robot = robot
-            driver.period_hooks.append(self._on_period)
 
     @check_if_not_connected
     def get_action(self) -> dict[str, float]:
-        driver = self._sim()
-        if self._stream_robot is None or self.operator.output_pose is None:
-            self._advance(driver, driver.now())
-        pose = self.operator.output_pose.copy()
+        with self._lock:
+            driver = self._sim()
+            if self._stream_robot is None or self.operator.output_pose is None:
+                self._advance(driver, driver.now())
+            pose, gripper = self.operator.output_pose.copy(), self.operator.gripper
         pose[3:] = self._action_rotvec(pose[3:])
-        return {**dict(zip(POSE_KEYS, pose.tolist(), strict=True)), GRIPPER_KEY: self.operator.gripper}
+        return {**dict(zip(POSE_KEYS, pose.tolist(), strict=True)), GRIPPER_KEY: gripper}
 
     def send_feedback(self, feedback: dict[str, Any]) -> None:
         """The operator needs no feedback: it watches the simulation."""
@@ -149,8 +154,13 @@ class FfScripted(Teleoperator):
         return self._driver
 
     def _use(self, driver) -> None:
+        """Watch ``driver`` (None: none): the operator looks and decides from its period hook."""
+        if self._driver is not None and self._on_period in self._driver.period_hooks:
+            self._driver.period_hooks.remove(self._on_period)
         self._driver = driver
         self.operator = None
+        if driver is not None:
+            driver.period_hooks.append(self._on_period)
 
     def _new_operator(self) -> None:
         """A fresh operator for a new trial (the scene was reset)."""
@@ -180,13 +190,17 @@ class FfScripted(Teleoperator):
         state = driver.read_state()
         self.operator.observe(Perception(t, state.tcp_pose, driver.cube_pose(), driver.gripper.position()))
 
-    def _advance(self, driver, t: float) -> bool:
-        if self.operator.decision_due(t):
+    def _advance(self, driver, t: float, publish: bool = True) -> bool:
+        if self.operator.decision_due(t, publish):
             self._observe(driver, t)
-        return self.operator.step(t)
+        return self.operator.step(t, publish)
 
     def _on_period(self, t: float) -> None:
-        """Driver period hook (stream): step the operator and feed the robot what it publishes."""
-        driver = self._sim()
-        if self._advance(driver, t):
-            self._stream_robot.feed_stream(t, np.asarray(self.operator.output_pose), self.operator.gripper)
+        """Driver period hook: look and decide; in stream mode also publish and feed the robot."""
+        with self._lock:
+            robot = self._stream_robot
+            driver = self._sim()
+            if not self._advance(driver, t, publish=robot is not None) or robot is None:
+                return
+            pose, gripper = np.array(self.operator.output_pose), self.operator.gripper
+        robot.feed_stream(t, pose, gripper)

@@ -4,9 +4,13 @@
 the driver's clock. It decides on what it saw ``reaction_delay_s`` ago (at most every
 ``DECISION_PERIOD_S``), moves its "hand" along the planner's minimum-jerk segments, and publishes
 the hand's pose at its reference update rate (held in between), like a teleoperation device
-bottlenecked to 5, 15, 60 or 500 Hz. For the B-spline action space it publishes control points
-instead: the hand's pose ``lookahead`` knots ahead, corrected by ``-h^2/6`` times its acceleration
-(a uniform cubic B-spline passes through ``(P_{i-1} + 4 P_i + P_{i+1}) / 6``).
+bottlenecked to 5, 15, 60 or 500 Hz. Looking and deciding are not tied to that rate (a person's
+eyes are not bottlenecked by the device): ``step(t, publish=False)`` between outputs lets it look
+and decide on its own clock. A move counts as ended only once an output showing its end has been
+published: before that the robot cannot have been told where the move ends. For the B-spline
+action space it publishes control points instead: the hand's pose ``lookahead`` knots ahead,
+corrected by ``-h^2/6`` times its acceleration (a uniform cubic B-spline passes through
+``(P_{i-1} + 4 P_i + P_{i+1}) / 6``), and decides on the knot grid.
 """
 
 from __future__ import annotations
@@ -74,6 +78,7 @@ class ScriptedOperator:
         self._segment: Segment | None = None
         self._next_output = 0.0
         self._next_decision = -math.inf
+        self._published_through = -math.inf  # s: the time on the hand's path the latest output shows
         self.output_pose: np.ndarray | None = None  # (6,) the published pose target / control point
         self.gripper = 0.0  # the published gripper command, 0 open .. 1 closed
         self._rng = np.random.default_rng(seed)
@@ -92,23 +97,31 @@ class ScriptedOperator:
         while len(self._seen) > 1 and self._seen[1].t <= seen.t - self.reaction_delay_s:
             self._seen.popleft()
 
-    def decision_due(self, t: float) -> bool:
-        """True when ``step(t)`` will decide (so a fresh perception is worth taking first)."""
+    def decision_due(self, t: float, publish: bool = True) -> bool:
+        """True when ``step(t, publish)`` will decide (so a fresh perception is worth taking first).
+
+        Pose targets: every ``DECISION_PERIOD_S``. B-spline control points: only together with a
+        publication, on the knot grid (what was published, the plan ``lookahead`` knots ahead, is
+        never revised; deciding between knots lowered the 5 Hz success rate to one half)."""
+        if self.action_space == "bspline" and not (publish and self._output_due(t)):
+            return False
         return t >= self._next_decision - TIME_TOLERANCE_S
 
-    def step(self, t: float) -> bool:
-        """Advance to time ``t`` (s): decide if due, publish if due. True when a new output was
-        published (``output_pose``, ``gripper``)."""
+    def step(self, t: float, publish: bool = True) -> bool:
+        """Advance to time ``t`` (s): decide if due and, with ``publish``, publish if due. True when
+        a new output was published (``output_pose``, ``gripper``). Call it as often as the operator
+        should look (e.g. every control period, ``publish=False``) and with ``publish`` whenever an
+        output may be taken."""
         if not self._seen:
             raise RuntimeError("the operator has seen nothing yet: call observe() first")
         if self._segment is None:
             here = self._seen[-1].tcp_pose.copy()
             self._segment = Segment(t, self.skill.shortest_move_s, here, here)
             self._next_output = t
-        if self.decision_due(t):
+        if self.decision_due(t, publish):
             self._decide(t)
             self._next_decision = t + DECISION_PERIOD_S
-        if t < self._next_output - TIME_TOLERANCE_S:
+        if not (publish and self._output_due(t)):
             return False
         self.output_pose = self._publish(t)
         if self.rate_hz is not None:
@@ -118,7 +131,7 @@ class ScriptedOperator:
     def _decide(self, t: float) -> None:
         seen = self._seen[0]  # the latest perception at least reaction_delay_s old (or the oldest)
         phase = self.machine.phase
-        step = self.machine.decide(seen, move_done=t >= self._segment.t_end)
+        step = self.machine.decide(seen, move_done=self._move_sent(t))
         if step.phase is not phase:
             self._misjudged = self._misjudgement()  # every new phase is a fresh look
         self.gripper = step.gripper
@@ -130,14 +143,24 @@ class ScriptedOperator:
             )
             self._segment = Segment(t, duration, start, step.goal)
 
+    def _output_due(self, t: float) -> bool:
+        return t >= self._next_output - TIME_TOLERANCE_S
+
+    def _move_sent(self, t: float) -> bool:
+        """The hand's move has ended by ``t`` (s) and the device has published its end."""
+        end = self._segment.t_end - TIME_TOLERANCE_S
+        return t >= end and self._published_through >= end
+
     def _misjudgement(self) -> np.ndarray:
         """m: how far off (x, y) the operator judges the cube's position during one look."""
         return self._rng.normal(0.0, self.skill.perception_error_m, 2)
 
     def _publish(self, t: float) -> np.ndarray:
         if self.action_space == "pose":
+            self._published_through = t
             return self._segment.sample(t)[0]
         h = 1.0 / self.rate_hz
+        self._published_through = t + self.lookahead * h
         pose, _, acceleration = self._segment.sample(t + self.lookahead * h)
         pose[:3] -= h * h / 6.0 * acceleration[:3]
         return pose

@@ -11,6 +11,7 @@ from lerobot.teleoperators.utils import make_teleoperator_from_config  # noqa: E
 
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig  # noqa: E402
+from lerobot_ff.teleoperators.ff_scripted.operator import DECISION_PERIOD_S, ScriptedOperator  # noqa: E402
 
 
 def make_robot(mode: str, fps: float, seed: int = 0) -> UrFf:
@@ -111,6 +112,25 @@ def test_operator_waits_for_a_lagging_robot(connected):
         robot.disconnect()
         teleop.disconnect()
     assert times["finite_difference"] < 0.9 * times["position"]
+
+
+def test_the_operator_looks_and_decides_between_actions(connected, monkeypatch):
+    """The simulation's period hook lets the operator look and decide every 10 ms of simulated
+    time, not only when it is asked for an action (every 67 ms at 15 Hz)."""
+    decisions = []
+    decide = ScriptedOperator._decide
+    monkeypatch.setattr(ScriptedOperator, "_decide", lambda self, t: (decisions.append(t), decide(self, t)))
+    robot, teleop = connected(
+        make_robot("finite_difference", 15.0), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
+    )
+    for _ in range(15):
+        robot.send_action(teleop.get_action())
+    gaps = np.diff(decisions)
+    assert len(decisions) >= 95  # ~1 s
+    assert gaps.min() >= DECISION_PERIOD_S - 1e-9
+    assert gaps.max() <= DECISION_PERIOD_S + robot.driver.period_s + 1e-9
+    teleop.disconnect()
+    assert teleop._on_period not in robot.driver.period_hooks
 
 
 def test_a_new_scene_restarts_the_operator(connected):
