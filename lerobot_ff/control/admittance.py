@@ -66,7 +66,7 @@ def pose_error(x_d: np.ndarray, x: np.ndarray, out: np.ndarray) -> np.ndarray:
     """``out = [p_d - p; rotvec(R_d R^T)]`` (m, rad) for poses (6,)."""
     d, m = x_d.tolist(), x.tolist()
     ex, ey, ez = rotvec_difference_floats(d[3:], m[3:])
-    out[:] = (d[0] - m[0], d[1] - m[1], d[2] - m[2], ex, ey, ez)
+    out[...] = (d[0] - m[0], d[1] - m[1], d[2] - m[2], ex, ey, ez)
     return out
 
 
@@ -75,7 +75,7 @@ def integrate_pose(pose: np.ndarray, twist: np.ndarray, dt: float, out: np.ndarr
     x, y, z, rx, ry, rz = pose.tolist()
     vx, vy, vz, wx, wy, wz = twist.tolist()
     qx, qy, qz = compose_rotvec_floats((wx * dt, wy * dt, wz * dt), (rx, ry, rz))
-    out[:] = (x + vx * dt, y + vy * dt, z + vz * dt, qx, qy, qz)
+    out[...] = (x + vx * dt, y + vy * dt, z + vz * dt, qx, qy, qz)
     return out
 
 
@@ -105,6 +105,8 @@ class AdmittanceController:
         # [Lambda^-1 K, Lambda^-1 D, Lambda^-1] once, so a tick is one (6, 18) product.
         self._gains = np.hstack([mass_inv @ self.stiffness, mass_inv @ self.damping, mass_inv])
         self._stacked = np.zeros(18)  # [e; e_dot; F_ext]
+        # Views made once: slicing costs as much as the copy into it at 500 Hz.
+        self._stacked_error, self._stacked_rate, self._stacked_wrench = np.split(self._stacked, 3)
         self.twist = np.zeros(6)  # commanded twist, m/s and rad/s (integrator state)
         self.pose = np.zeros(6)  # commanded pose, m and rad (integrator state)
         self.acceleration = np.zeros(6)  # last xdd_cmd, m/s^2 and rad/s^2
@@ -125,20 +127,19 @@ class AdmittanceController:
         wrench: np.ndarray,
     ) -> np.ndarray:
         """``xdd_cmd = xdd_d + Lambda^-1 (D (xd_d - xd) + K error + F_ext)`` (error from :func:`pose_error`)."""
-        stacked = self._stacked
-        stacked[:6] = error
-        np.subtract(xd_d, xd, out=stacked[6:12])
-        stacked[12:] = wrench
+        self._stacked_error[...] = error
+        np.subtract(xd_d, xd, self._stacked_rate)
+        self._stacked_wrench[...] = wrench
         acc = self.acceleration
-        np.dot(self._gains, stacked, out=acc)
+        self._gains.dot(self._stacked, acc)  # ndarray.dot(b, out): cheaper than np.dot here
         if self.acceleration_feedforward:
-            acc += xdd_d
+            np.add(acc, xdd_d, acc)
         return acc
 
     def integrate(self, dt: float) -> np.ndarray:
         """twist += xdd_cmd dt (s); returns the twist state buffer (the raw command before limits)."""
-        np.multiply(self.acceleration, dt, out=self._tmp)
-        self.twist += self._tmp
+        np.multiply(self.acceleration, dt, self._tmp)
+        np.add(self.twist, self._tmp, self.twist)
         return self.twist
 
     def commit(self, twist: np.ndarray, dt: float, base_pose: np.ndarray | None = None) -> np.ndarray:
@@ -148,6 +149,6 @@ class AdmittanceController:
         from the previous commanded pose (servoL: the integrated virtual pose). Returns the pose
         state buffer.
         """
-        self.twist[:] = twist
+        self.twist[...] = twist
         integrate_pose(self.pose if base_pose is None else base_pose, self.twist, dt, self.pose)
         return self.pose

@@ -169,8 +169,8 @@ class ControlLoop:
 
     def _store_state(self, state: RobotState) -> None:
         self.state = state
-        self._pose[:] = state.tcp_pose
-        self._twist[:] = state.tcp_twist
+        self._pose[...] = state.tcp_pose
+        self._twist[...] = state.tcp_twist
 
     def tick(self, t: float) -> TickResult:
         """One control step at time t (s, driver clock): read, sample, law, limits, command, log.
@@ -211,7 +211,7 @@ class ControlLoop:
         base = controller.pose if servo else x
         twist = safety.limit(target, self._previous, base[:3], dt, rest)
         pose_command = controller.commit(twist, dt, None if servo else x)
-        self._previous[:] = twist
+        self._previous[...] = twist
 
         if safety.stop_reason is not None:
             self._log(t, x_d, xd_d, xdd_d, x, xd, wrench, twist)

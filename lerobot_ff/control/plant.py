@@ -46,7 +46,7 @@ class VelocityPlant:
 
     def command_twist(self, twist: np.ndarray, acceleration: float) -> None:
         """speedL: track ``twist`` with at most ``acceleration`` m/s^2 (linear norm; rotation x 3)."""
-        self.twist_command[:] = twist
+        self.twist_command[...] = twist
         self.acceleration_limit = float(acceleration)
 
     def command_pose(self, pose: np.ndarray, lookahead_time: float, gain: float) -> None:

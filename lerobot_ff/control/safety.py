@@ -136,6 +136,8 @@ class SafetyLayer:
     def clip_reference_error(self, error: np.ndarray) -> None:
         """SERL-style clipping of the pose error (6,) in place; a no-op unless enabled."""
         lim = self.limits
+        if lim.reference_error_m is None and lim.reference_error_rad is None:
+            return
         for start, bound in ((0, lim.reference_error_m), (3, lim.reference_error_rad)):
             if bound is None:
                 continue
@@ -222,7 +224,7 @@ class SafetyLayer:
         self._cap_group(v, prev, 3, self._angular_cap, self._angular_change)
         if position_ok and max(abs(v[0]), abs(v[1]), abs(v[2])) > free:
             self._clip_workspace(v, p, dt, braking=False)
-        self.output[:] = v
+        self.output[...] = v
         return self.output
 
     def _cap_group(
