@@ -6,6 +6,13 @@ pose (servoL) becomes joint velocities through damped least-squares differential
 integrated into the joint position servos of the model (high-gain PD, gravity compensated,
 velocity fed forward). The wrench comes from the simulated wrist force/torque sensor.
 
+The scene (:mod:`lerobot_ff.sim.scene`): ``reset_scene`` starts a trial with the cube at a random
+place in the start area. Every drop through the hole then leaves through a random gap between the
+fixture's legs: the driver turns the deflection cone about the hole axis (``aim_cone``) at each
+reset and each time the cube enters the hole region from above, by rotating the cone geom's
+compiled pos and quat (MuJoCo re-centres mesh geoms, so the mesh's vertices are left alone). The
+cube is never moved by hand during a trial, so the next trial starts where the physics dropped it.
+
 Two ways to run, same code: lock-step (``realtime=False``; ``wait_period`` advances the physics by
 ``period_s`` and returns at once, for envs and experiments) and real time (``realtime=True``;
 ``wait_period`` additionally paces to the wall clock, for the control thread behind
@@ -114,7 +121,8 @@ class MujocoDriver:
 
     period_s: control period, s; the physics runs ceil(period_s / model timestep) substeps per period.
     realtime: pace ``wait_period`` to the wall clock (control thread) instead of returning at once.
-    seed: seeds the scene randomisation (cube start pose); None draws fresh entropy.
+    seed: seeds the scene randomisation (cube start pose, the cone's direction at every drop); None
+        draws fresh entropy.
     camera_size: (width, height) px of ``render``; None disables rendering.
     """
 
@@ -143,6 +151,13 @@ class MujocoDriver:
         self._allocate()
         mujoco.mj_forward(self.model, self.data)
         self.hole = scene.HoleGeometry.from_model(self.model, self.data)
+        self._cone_geom = self.model.geom("cone").id
+        self._cone_pos = self.model.geom_pos[self._cone_geom].copy()  # compiled, fixture frame
+        self._cone_quat = self.model.geom_quat[self._cone_geom].copy()
+        self._cone_modelled = scene.cone_drop_direction(self.model, self.data)  # rad, as compiled
+        self._leg_gaps = scene.leg_gap_directions(self.model, self.data)
+        self.cone_direction = self._cone_modelled  # rad (base frame): where the next drop goes
+        self._cube_in_hole = False  # the cube was in the hole region at the last period
         self.gripper = MujocoGripper(self)
         self.default_tcp_offset = self._tcp_offset()
         self.tcp_offset = self.default_tcp_offset.copy()
@@ -342,8 +357,9 @@ class MujocoDriver:
 
     def reset_scene(self, seed: int | None) -> None:
         """New trial: robot at home with the gripper open and at rest, the cube at a random resting
-        place on the table (from ``seed``, or the driver's generator when None). The clock keeps
-        running (simulated time never goes back)."""
+        place on the table and the cone aimed at a random gap (from ``seed``, or the driver's
+        generator when None; the cube is drawn first). The clock keeps running (simulated time never
+        goes back)."""
         with self.lock:
             if seed is not None:
                 self._rng = np.random.default_rng(seed)
@@ -354,12 +370,32 @@ class MujocoDriver:
             self.data.ctrl[self.gripper.actuator] = 0.0
             self._hold()
             position, yaw = scene.random_cube_pose(self._rng, self.hole.cube_half)
+            self.aim_cone(scene.random_drop_direction(self._rng, self._leg_gaps))
             self.place_cube(position, yaw)
             self.monitor = scene.TaskMonitor(self.hole, start_t=float(t))
 
+    def aim_cone(self, direction: float) -> None:
+        """Turn the cone about the hole axis so that it drops the next cube towards ``direction``
+        (rad, base frame; the randomisation keeps it near the middle of a gap between the legs).
+        It takes effect at the next physics step (or ``mj_forward``); never turn it under a cube."""
+        if not np.isfinite(direction):
+            raise ValueError(f"direction must be a finite angle in rad, got {direction!r}")
+        turn = float(direction) - self._cone_modelled
+        c, s = np.cos(turn), np.sin(turn)
+        with self.lock:
+            x, y, z = self._cone_pos
+            self.model.geom_pos[self._cone_geom] = (c * x - s * y, s * x + c * y, z)
+            mujoco.mju_mulQuat(
+                self.model.geom_quat[self._cone_geom],
+                np.array([np.cos(turn / 2), 0.0, 0.0, np.sin(turn / 2)]),
+                self._cone_quat,
+            )
+            self.cone_direction = float(np.arctan2(np.sin(direction), np.cos(direction)))
+
     def place_cube(self, position: np.ndarray, yaw: float = 0.0) -> None:
         """Put the cube at rest with its centre at ``position`` (3,) m and ``yaw`` rad (set-ups between
-        trials and physics tests; never during a trial)."""
+        trials and physics tests; never during a trial). Placing it in the hole region does not
+        count as entering it: the cone keeps its direction."""
         position = _check_vector("position", position, 3)
         with self.lock:
             self.data.qpos[self._cube_qadr : self._cube_qadr + 3] = position
@@ -371,6 +407,7 @@ class MujocoDriver:
             )
             self.data.qvel[self._cube_dofadr : self._cube_dofadr + 6] = 0.0
             mujoco.mj_forward(self.model, self.data)
+            self._cube_in_hole = self.hole.in_hole_region(position)
 
     @property
     def trial_start_s(self) -> float:
@@ -387,14 +424,16 @@ class MujocoDriver:
     def task_state(self) -> dict:
         """The trial so far: ``success`` (cube through the hole, latched), ``completion_time_s``
         (s from the reset to success, None before), ``insertion_force_peak_n`` (N, largest |F| at the
-        wrist while the cube was in the hole region), ``cube_pose`` (6,), ``cube_in_hole_region``,
-        ``trial_time_s`` (s since the reset)."""
+        wrist while the cube was in the hole region), ``insertions`` (times through the hole since
+        the reset: trials in a row), ``cube_pose`` (6,), ``cube_in_hole_region``, ``trial_time_s``
+        (s since the reset)."""
         with self.lock:
             cube = self.cube_pose()
             return {
                 "success": self.monitor.success,
                 "completion_time_s": self.monitor.completion_time_s,
                 "insertion_force_peak_n": self.monitor.insertion_force_peak_n,
+                "insertions": self.monitor.insertions,
                 "cube_pose": cube,
                 "cube_in_hole_region": self.hole.in_hole_region(cube[:3]),
                 "trial_time_s": float(self.data.time) - self.monitor.start_t,
@@ -545,5 +584,10 @@ class MujocoDriver:
 
     def _monitor_task(self) -> None:
         cube = self.data.xpos[self._cube_body]
-        force = self._contact_force() if self.hole.in_hole_region(cube) else 0.0
+        in_hole = self.hole.in_hole_region(cube)
+        if in_hole and not self._cube_in_hole and cube[2] > self.hole.top_z:
+            # entering from above: the cone is at least the plate's thickness below the cube
+            self.aim_cone(scene.random_drop_direction(self._rng, self._leg_gaps))
+        self._cube_in_hole = in_hole
+        force = self._contact_force() if in_hole else 0.0
         self.monitor.update(float(self.data.time), cube, force)

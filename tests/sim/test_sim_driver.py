@@ -167,23 +167,27 @@ def test_gripper_moves_clips_and_refuses_nan(driver):
         gripper.move(float("nan"))
 
 
-def test_reset_scene_randomises_the_cube_from_the_seed(driver):
+def test_reset_scene_randomises_the_cube_and_the_cone_from_the_seed(driver):
     driver.reset_scene(3)
-    first = driver.cube_pose()
+    first, first_aim = driver.cube_pose(), driver.cone_direction
     driver.command_twist(np.array([0.1, 0, 0, 0, 0, 0]), 1.0, driver.period_s)
     advance(driver, 0.2)
     t_before = driver.now()
+    driver.aim_cone(first_aim + 1.0)
     driver.reset_scene(3)
     np.testing.assert_allclose(driver.cube_pose(), first)
+    assert driver.cone_direction == first_aim
     assert driver.now() == t_before  # simulated time never goes back
     np.testing.assert_allclose(driver.read_state().joint_positions, scene.HOME_JOINT_POSITIONS)
     driver.reset_scene(4)
     second = driver.cube_pose()
     assert np.linalg.norm(second[:2] - first[:2]) > 1e-3
+    assert driver.cone_direction != first_aim
     for pose in (first, second):
         assert scene.CUBE_START_X[0] <= pose[0] <= scene.CUBE_START_X[1]
         assert scene.CUBE_START_Y[0] <= pose[1] <= scene.CUBE_START_Y[1]
     assert driver.task_state()["trial_time_s"] == 0.0
+    assert driver.task_state()["insertions"] == 0
 
 
 def test_render_front_and_wrist():

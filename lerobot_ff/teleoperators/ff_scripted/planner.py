@@ -5,6 +5,10 @@ scene (the TCP pose, the cube pose and the gripper, as it saw them a reaction ti
 hand along smooth point-to-point segments (minimum jerk, speed-limited), and before each next step
 waits until the robot has actually got there. Poses are ``(6,)`` base-frame position (m) and
 rotation vector (rad); the tool points down and turns about the vertical only.
+
+Trials follow one another without a reset: after a drop the operator picks the cube wherever the
+cone sent it. When the straight way to it would pass low over the fixture (it starts above the
+hole), the hand keeps its height until it is above the cube, then descends.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ import numpy as np
 
 from lerobot_ff.sim.scene import HoleGeometry
 from lerobot_ff.trajectory.so3 import compose_rotvec, rotvec_difference
+
+PATH_SAMPLES = 33  # points along a straight move checked against the fixture's footprint
 
 
 def minimum_jerk(start: np.ndarray, goal: np.ndarray, duration: float, t: float):
@@ -83,6 +89,15 @@ def square_yaw(yaw: float) -> float:
     return (yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
 
 
+def face_yaw(rotvec: np.ndarray) -> float:
+    """rad in [-pi/4, pi/4]: heading of the side faces of a cube lying on any face, from its rotation
+    vector: of its x axis, or of its y axis when the x axis points up or down (the cube rolled)."""
+    rotation = _rotation(rotvec)
+    if abs(rotation[2, 0]) < math.sqrt(0.5):
+        return square_yaw(yaw_of(rotvec))
+    return square_yaw(math.atan2(rotation[1, 1], rotation[0, 1]))
+
+
 @dataclass(frozen=True)
 class Perception:
     """What the operator saw at time ``t`` (s, the driver's clock)."""
@@ -107,7 +122,9 @@ class Skill:
     lift_clearance_m: float = 0.03  # cube's bottom above the plate's top while carrying
     align_gap_m: float = 0.003  # cube's bottom above the plate's top before inserting
     insert_depth_m: float = 0.012  # cube's bottom below the plate's top when released
-    retreat_m: float = 0.06  # fingertips above the plate after releasing
+    retreat_m: float = 0.06  # fingertips above the plate after releasing (the clearance height)
+    hand_reach_m: float = 0.07  # the hand's reach around the TCP (palm half-diagonal 60 mm + 10 mm):
+    # below the clearance height the TCP keeps this far from the plate's footprint
     arrive_tolerance_m: float = 0.015  # robot "there" after a free move (above the cube, lifted, carried)
     place_tolerance_m: float = 0.002  # robot "there" with the fingers around the cube / over the hole
     align_tolerance_m: float = 0.0004  # cube centred on the hole before inserting
@@ -120,7 +137,7 @@ class Skill:
 
 
 class Phase(enum.Enum):
-    APPROACH = "approach"  # above the cube, fingers turned to its faces
+    APPROACH = "approach"  # above the cube, fingers turned to its faces (not low over the fixture)
     DESCEND = "descend"  # fingertips around the cube
     GRASP = "grasp"  # close, wait for the fingers to stop
     LIFT = "lift"  # straight up, above the fixture
@@ -158,6 +175,7 @@ class PhaseMachine:
         self._done_since: float | None = None  # s: first perception after the hand's move ended
         self._still_since: float | None = None  # s: the watched quantity stopped changing
         self._grasp_offset = np.zeros(3)  # cube centre from the TCP, tool frame, m
+        self._detour = False  # the approach is heading for the point above the cube at clearance height
         self._last: Perception | None = None
         self._goal: np.ndarray | None = None
         self._cube_speed = 0.0  # m/s, from the last two perceptions
@@ -174,8 +192,11 @@ class PhaseMachine:
 
     def _approach(self, seen, move_done) -> Step:
         if self._goal is None or self._cube_moved(seen):
-            return self._enter(Phase.APPROACH, seen, self._above_cube(seen), 0.0)
+            return self._enter(Phase.APPROACH, seen, self._approach_goal(seen), 0.0)
         if self._arrived(seen, move_done) and self._cube_speed < self.skill.settle_speed_mps:
+            if self._detour:  # above the cube, clear of the plate: now down to the hover height
+                self._detour = False
+                return self._enter(Phase.APPROACH, seen, self._above_cube(seen), 0.0)
             return self._enter(Phase.DESCEND, seen, self._grasp_pose(seen), 0.0)
         return self._stay(0.0)
 
@@ -250,7 +271,7 @@ class PhaseMachine:
         if not self._settled(seen.t, opened):
             return self._stay(0.0)
         up = seen.tcp_pose.copy()
-        up[2] = max(up[2], self.hole.top_z + self.skill.retreat_m + self.fingertip_offset_m)
+        up[2] = max(up[2], self._clearance_z())
         if self._goal is not None:
             up[3:] = self._goal[3:]
         return self._enter(Phase.RETREAT, seen, up, 0.0)
@@ -308,7 +329,32 @@ class PhaseMachine:
     # --- geometry -------------------------------------------------------------------------------
 
     def _cube_yaw(self, seen: Perception) -> float:
-        return square_yaw(yaw_of(seen.cube_pose[3:]))
+        return face_yaw(seen.cube_pose[3:])
+
+    def _clearance_z(self) -> float:
+        """m: TCP height with the fingertips ``retreat_m`` above the plate."""
+        return self.hole.top_z + self.skill.retreat_m + self.fingertip_offset_m
+
+    def _approach_goal(self, seen: Perception) -> np.ndarray:
+        """Above the cube; when the straight way there passes low over the fixture, first above the
+        cube at the current height (at least the clearance height), to descend from there."""
+        above = self._above_cube(seen)
+        self._detour = self._crosses_fixture(seen.tcp_pose[:3], above[:3])
+        if not self._detour:
+            return above
+        via = above.copy()
+        via[2] = max(float(seen.tcp_pose[2]), self._clearance_z())
+        return via
+
+    def _crosses_fixture(self, start: np.ndarray, goal: np.ndarray) -> bool:
+        """True when the TCP's straight move from ``start`` to ``goal`` ((3,) m) passes below the
+        clearance height within the hand's reach of the plate's footprint."""
+        clearance = self._clearance_z()
+        for s in np.linspace(0.0, 1.0, PATH_SAMPLES):
+            point = start + s * (goal - start)
+            if point[2] < clearance and self.hole.over_footprint(point, self.skill.hand_reach_m):
+                return True
+        return False
 
     def _grasp_pose(self, seen: Perception) -> np.ndarray:
         """Fingertips around the cube, turned (the least from the current tool yaw) to its faces."""

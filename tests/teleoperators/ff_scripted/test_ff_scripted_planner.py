@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from lerobot_ff.sim.scene import HoleGeometry
+from lerobot_ff.sim.scene import CUBE_START_X, CUBE_START_Y, HoleGeometry
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator
 from lerobot_ff.teleoperators.ff_scripted.planner import (
     Perception,
     Phase,
     PhaseMachine,
     Skill,
+    face_yaw,
     minimum_jerk,
     move_duration,
     square_yaw,
@@ -31,7 +32,7 @@ HOLE = HoleGeometry(
     top_z=0.15,
     bottom_z=0.13,
     cube_half=0.02,
-    cone_radius=0.075,
+    plate_half=0.065,
 )
 CUBE = np.array([-0.1, 0.45, 0.02, 0.0, 0.0, 0.3])  # on the table, yawed 0.3 rad
 HOME = np.concatenate([[-0.13, 0.49, 0.33], tool_down(0.0)])
@@ -71,6 +72,16 @@ def test_yaw_round_trip_and_square_folding(yaw):
     assert math.remainder(folded - yaw, math.pi / 2) == pytest.approx(0.0, abs=1e-9)
 
 
+def test_face_yaw_of_a_cube_lying_on_any_face():
+    for yaw in (-0.7, 0.0, 0.3, 1.2):
+        upright = Rotation.from_euler("z", yaw).as_rotvec()
+        assert face_yaw(upright) == square_yaw(yaw_of(upright))  # the x axis's heading, as before
+        for tumble in ("x", "y"):  # rolled a quarter turn: one side face now lies on the table
+            for quarter in (np.pi / 2, -np.pi / 2, np.pi):
+                rolled = (Rotation.from_euler("z", yaw) * Rotation.from_euler(tumble, quarter)).as_rotvec()
+                assert math.remainder(face_yaw(rolled) - yaw, math.pi / 2) == pytest.approx(0.0, abs=1e-9)
+
+
 def seen(t, tcp, cube=CUBE, gripper=0.0) -> Perception:
     return Perception(t, np.asarray(tcp, float), np.asarray(cube, float), gripper)
 
@@ -87,6 +98,50 @@ def test_phase_machine_picks_the_cube_where_it_lies():
     assert machine.decide(seen(1.0, HOME), move_done=True).goal is None
     step = machine.decide(seen(1.1, machine._goal), move_done=True)
     assert step.phase is Phase.DESCEND and step.goal[2] == pytest.approx(skill.grasp_height_m)
+
+
+def test_approach_from_the_start_position_goes_straight_to_the_cube():
+    """A reset trial (robot at home, cube in the start area) is planned as it always was."""
+    machine = PhaseMachine(HOLE)
+    for x in CUBE_START_X:
+        for y in CUBE_START_Y:
+            cube = np.array([x, y, 0.02, 0.0, 0.0, 0.0])
+            above = machine._above_cube(seen(0.0, HOME, cube))
+            assert not machine._crosses_fixture(HOME[:3], above[:3])
+
+
+def passes_low_over_the_plate(machine, start, goal, reach) -> bool:
+    """The straight TCP move start -> goal comes within ``reach`` m of the plate below its top."""
+    for s in np.linspace(0.0, 1.0, 200):
+        point = start[:3] + s * (goal[:3] - start[:3])
+        if point[2] - machine.fingertip_offset_m < HOLE.top_z and HOLE.over_footprint(point, reach):
+            return True
+    return False
+
+
+@pytest.mark.parametrize("side", [(1, 0), (0, 1), (-1, 0), (0, -1)])
+def test_approach_from_above_the_hole_keeps_its_height_until_clear_of_the_plate(side):
+    """After a drop the cube lies beside the fixture: the hand goes over at the retreat height,
+    then straight down to hover above the cube."""
+    machine = PhaseMachine(HOLE)
+    over_hole = np.concatenate([[*HOLE.centre, HOLE.top_z + machine.skill.retreat_m], tool_down(0.0)])
+    cube = np.array([HOLE.centre[0] + 0.17 * side[0], HOLE.centre[1] + 0.17 * side[1], 0.02, 0, 0, 0.1])
+    palm_half_diagonal = math.hypot(0.055, 0.025)
+    straight = machine._above_cube(seen(0.0, over_hole, cube))
+    assert passes_low_over_the_plate(machine, over_hole, straight, palm_half_diagonal)  # what it avoids
+    step = machine.decide(seen(0.0, over_hole, cube), move_done=True)
+    assert step.phase is Phase.APPROACH
+    np.testing.assert_allclose(step.goal[:2], cube[:2])
+    assert step.goal[2] == pytest.approx(over_hole[2])  # the height kept
+    via = step.goal
+    assert machine.decide(seen(0.5, over_hole, cube), move_done=False).goal is None  # on its way
+    step = machine.decide(seen(1.0, via, cube), move_done=True)
+    assert step.phase is Phase.APPROACH
+    np.testing.assert_allclose(step.goal, straight)  # then down to hover above the cube
+    for start, goal in ((over_hole, via), (via, straight)):
+        assert not passes_low_over_the_plate(machine, start, goal, palm_half_diagonal)
+    step = machine.decide(seen(1.5, straight, cube), move_done=True)
+    assert step.phase is Phase.DESCEND
 
 
 def test_phase_machine_moves_to_where_the_cube_went():
