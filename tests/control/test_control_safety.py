@@ -60,6 +60,25 @@ def test_commands_never_exceed_limits(targets, start):
         previous = command
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(twists, positions), min_size=1, max_size=20))
+def test_skipping_the_workspace_pass_changes_nothing(ticks):
+    """The per-axis workspace pass is skipped when the fastest axis is within the bound of the
+    nearest wall; running it on every tick gives the same commands and flags, bit for bit."""
+    skipping, always = SafetyLayer(LIMITS), SafetyLayer(LIMITS)
+    always._free_speeds = lambda p, dt: (-1.0, -1.0)  # every speed exceeds -1: never skip
+    previous = np.zeros(6)
+    for target, position in ticks:
+        outputs = []
+        for safety in (skipping, always):
+            safety.begin()
+            outputs.append(safety.limit(target, previous, position, DT, rest=False).copy())
+        np.testing.assert_array_equal(outputs[0], outputs[1])
+        assert skipping.flags == always.flags
+        previous = outputs[0]
+    assert skipping.counts == always.counts
+
+
 def test_braking_curve_stops_at_the_wall():
     """Driving at the wall at full speed: the layer decelerates in time and stops on it."""
     safety = SafetyLayer(LIMITS)

@@ -70,6 +70,20 @@ def test_payload_gravity_is_compensated_at_any_orientation(frame):
         np.testing.assert_allclose(conditioner(measured, pose, DT), 0.0, atol=1e-12)
 
 
+def test_pass_through_path_equals_the_general_path():
+    """Base frame, no payload, filter or band: the one-subtraction path gives what the general
+    path gives, bias removal, NaN zeroed by the band and infinities kept included."""
+    fast, general = WrenchConditioner(bias_samples=3), WrenchConditioner(bias_samples=3)
+    general._passthrough = lambda: False
+    rng = np.random.default_rng(1)
+    samples = [rng.normal(0, 5, 6) for _ in range(8)]
+    samples[5][2], samples[6][4] = np.nan, np.inf
+    for sample in samples:
+        np.testing.assert_array_equal(fast(sample, np.zeros(6), DT), general(sample, np.zeros(6), DT))
+    np.testing.assert_array_equal(fast.bias, general.bias)
+    assert np.any(fast.bias != 0.0)
+
+
 def test_bad_conditioner_arguments():
     with pytest.raises(ValueError, match="frame"):
         WrenchConditioner(frame="flange")
@@ -101,3 +115,14 @@ def test_telemetry_chunks_and_ring(tmp_path):
         np.testing.assert_array_equal(data["command"][:, 0], np.arange(25))
     with pytest.raises(ValueError, match="max_rows"):
         TelemetryLog(chunk_rows=10, max_rows=5)
+
+
+def test_telemetry_keeps_each_vector_field_apart():
+    log = TelemetryLog(chunk_rows=4)
+    names = ("x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command")
+    for k in range(6):
+        log.append(0.002 * k, *(np.arange(6.0) + 100 * field + k for field in range(len(names))), 0, 0.0)
+    arrays = log.arrays()
+    for field, name in enumerate(names):
+        assert arrays[name].shape == (6, 6) and arrays[name].flags.c_contiguous
+        np.testing.assert_array_equal(arrays[name], np.arange(6.0) + 100 * field + np.arange(6)[:, None])

@@ -216,3 +216,9 @@ def test_stream_sample_returns_arrays_the_caller_owns():
     expected = pos.copy()
     pos[:] = 99.0
     np.testing.assert_array_equal(stream.sample(0.05)[0], expected)
+    values = stream.sample_array(0.05)  # the same rows, stacked (3, dim)
+    assert values.shape == (3, 2)
+    for got, want in zip(values, stream.sample(0.05), strict=True):
+        np.testing.assert_array_equal(got, want)
+    values[:] = 99.0
+    np.testing.assert_array_equal(stream.sample_array(0.05)[0], expected)
