@@ -15,7 +15,7 @@ def make(tmp_path, **overrides):
     settings = {
         "sim_seed": 0,
         "sim_cameras": {"front": (64, 48)},
-        "telemetry_dir": str(tmp_path / "meta" / "ff_telemetry"),
+        "telemetry_dir": str(tmp_path / "telemetry"),
         **overrides,
     }
     return UrFf(UrFfConfig(backend="mujoco", calibration_dir=tmp_path / "calibration", **settings))
@@ -45,7 +45,10 @@ def test_lock_step_simulation_tracks_actions(tmp_path, mode):
         assert final[GRIPPER_KEY] > 0.5
     finally:
         robot.disconnect()
-    with np.load(tmp_path / "meta" / "ff_telemetry" / "episode_000000.npz") as log:
+    # No dataset recorded an episode: telemetry_dir keeps the whole connection.
+    (run,) = (tmp_path / "telemetry").glob("run_*.npz")
+    with np.load(run) as log:
+        assert log["t"][0] == 0.0 and np.allclose(np.diff(log["t"]), 0.002)
         assert len(log["t"]) == pytest.approx(2.0 * 500, abs=3)
         assert log["xd_d"][:, 2].min() < -0.03  # velocity feedforward present in both modes
 

@@ -10,11 +10,14 @@ import rtde_control
 import rtde_receive
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.robots.config import RobotConfig
 from lerobot.robots.utils import make_robot_from_config
 from lerobot.utils.errors import DeviceNotConnectedError
+from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
 from lerobot_ff.control import ControlLoopError, DriverError, Limit
+from lerobot_ff.datasets.telemetry import telemetry_path
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff.ur_ff import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
@@ -276,33 +279,47 @@ def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_pa
     assert not robot.is_connected
 
 
-def test_telemetry_episodes_are_segmented_by_pauses(fake_ur, tmp_path):
-    robot = make_robot(fake_ur, tmp_path, telemetry_gap_s=0.3)
+def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path):
+    """The real control thread logs while a real dataset takes frames at 30 fps; a protective stop
+    mid-episode saves the episode's log where save_episode would have."""
+    robot = make_robot(fake_ur, tmp_path, telemetry_dir=None)
     robot.connect()
+    features = {
+        **hw_to_dataset_features(robot.action_features, "action"),
+        **hw_to_dataset_features(robot.observation_features, "observation"),
+    }
+    dataset = LeRobotDataset.create(
+        "test/ur_ff_failure", fps=int(FPS), features=features, root=tmp_path / "data"
+    )
     try:
-        for _ in range(2):
-            for _ in range(10):  # one "episode" of get_observation at 50 Hz
-                robot.get_observation()
-                time.sleep(0.02)
-            time.sleep(0.7)  # lerobot-record's save_episode
+        next_time = time.perf_counter()
+        for _ in range(10):
+            observation = robot.get_observation()
+            sent = robot.send_action(action(pose_of(observation), 0.0))
+            dataset.add_frame(
+                {
+                    **build_dataset_frame(features, observation, prefix="observation"),
+                    **build_dataset_frame(features, sent, prefix="action"),
+                    "task": "hold",
+                }
+            )
+            next_time += 1 / FPS
+            time.sleep(max(0.0, next_time - time.perf_counter()))
+        fake_ur.protective_stop()
+        wait_for(lambda: not robot.runner.running)
+        with pytest.raises(ControlLoopError, match="protective stop"):
+            robot.get_observation()
+        saved = telemetry_path(tmp_path / "data", 0)
+        with np.load(saved) as log:
+            t = log["t"]
+        assert 0.0 <= t[0] < 0.01 and t[-1] > 9 / FPS
+        content = saved.read_bytes()
+        dataset.save_episode()  # lerobot-rollout's episodic strategy saves what it has on the way out
+        assert saved.read_bytes() == content  # the robot had stopped: the log of the failure stays
+        dataset.finalize()
     finally:
         robot.disconnect()
-    folder = tmp_path / "meta" / "ff_telemetry"
-    assert sorted(p.name for p in folder.iterdir()) == ["episode_000000.npz", "episode_000001.npz"]
-    for path in folder.iterdir():
-        with np.load(path) as log:
-            assert set(log.files) >= {
-                "t",
-                "x_d",
-                "xd_d",
-                "xdd_d",
-                "x",
-                "xd",
-                "wrench",
-                "command",
-                "limit_flags",
-            }
-            assert 0.0 <= log["t"][0] < 0.01 and log["t"][-1] > 0.18
+    assert list(saved.parent.iterdir()) == [saved]
 
 
 def test_servol_interface(fake_ur, tmp_path):

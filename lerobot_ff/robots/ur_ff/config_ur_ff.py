@@ -92,10 +92,10 @@ class UrFfConfig(RobotConfig):
     )
     sim_seed: int | None = None
 
-    # Control-rate telemetry: <telemetry_dir>/episode_XXXXXX.npz (use <dataset root>/meta/ff_telemetry)
+    # Control-rate telemetry: episode_XXXXXX.npz per recorded episode into <dataset root>/meta/ff_telemetry
+    # (lerobot-ff convert reads it there). A directory here replaces that, and a connection that records
+    # no dataset (lerobot-teleoperate, lerobot-rollout's base strategy) is saved whole as run_<time>.npz.
     telemetry_dir: str | None = None
-    telemetry_first_episode: int = 0  # index of the first automatically segmented episode
-    telemetry_gap_s: float = 0.25  # a pause in get_observation calls this long starts a new episode
 
     def __post_init__(self):
         super().__post_init__()
@@ -131,8 +131,6 @@ class UrFfConfig(RobotConfig):
             raise ValueError(
                 f"control_thread_priority must be in 1..99 (SCHED_FIFO) or None, got {self.control_thread_priority}"
             )
-        if self.telemetry_gap_s <= 0:
-            raise ValueError(f"telemetry_gap_s must be > 0 s, got {self.telemetry_gap_s}")
         for name, size in self.sim_cameras.items():
             if len(size) != 2 or min(size) < 1:
                 raise ValueError(f"sim_cameras[{name!r}] must be (width, height) in pixels, got {size}")

@@ -22,18 +22,17 @@ rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validat
 Stream mode: a teleoperator in the same process calls :meth:`UrFf.feed_stream` at its own rate;
 ``send_action`` then only sets the gripper.
 
-Telemetry: the control-rate log is saved per episode as ``episode_XXXXXX.npz``. Either call
-:meth:`UrFf.start_episode` / :meth:`UrFf.end_episode`, or set ``telemetry_dir`` (to the dataset's
-``meta/ff_telemetry``) and the robot segments episodes itself: a ``get_observation`` after a pause
-of ``telemetry_gap_s`` (lerobot-record's ``save_episode``) starts the next episode at that frame.
+Telemetry: the control-rate log is saved per episode as ``episode_XXXXXX.npz``
+(:mod:`lerobot_ff.robots.ur_ff.episodes`). The dataset being recorded says where episodes are:
+connecting installs hooks on ``LeRobotDataset`` (:mod:`lerobot_ff.robots.ur_ff.dataset_hooks`), so
+stock lerobot-record writes each episode's log into ``<dataset root>/meta/ff_telemetry`` (or
+``telemetry_dir``). Scripts call :meth:`UrFf.start_episode` / :meth:`UrFf.end_episode`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import threading
-import time
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
@@ -51,21 +50,20 @@ from lerobot_ff.control import (
     RealTimeRunner,
     SafetyLayer,
     SafetyLimits,
-    TelemetryLog,
     WrenchConditioner,
 )
 from lerobot_ff.processors.action_keys import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
+from . import dataset_hooks
 from .config_ur_ff import UrFfConfig
+from .episodes import EpisodeTelemetry, idle_log
 
 logger = logging.getLogger(__name__)
 
 MAX_ROTVEC_NORM = 100.0  # rad: larger rotation vectors are nonsense (UR reports |r| <= pi)
 BIAS_TICKS = 25  # control ticks averaged into the wrench bias at connect (50 ms at 500 Hz)
-IDLE_LOG_ROWS = 8192  # ticks kept between episodes (a ring), ~16 s at 500 Hz
-EPISODE_LOG_MAX_S = 900.0  # longest episode log kept, s (older rows are dropped)
 
 
 def safety_limits(config: UrFfConfig) -> SafetyLimits:
@@ -103,16 +101,12 @@ class UrFf(Robot):
         self.gripper = None
         self.loop: ControlLoop | None = None
         self.runner: RealTimeRunner | None = None
+        self.episodes: EpisodeTelemetry | None = None  # this connection's telemetry episodes
         self._realtime = config.backend == "rtde" or config.sim_realtime
         self._failure: BaseException | None = None
         self._last_pose: np.ndarray | None = None  # last accepted pose target / control point
         self._last_gripper: float | None = None
         self._sim_ticks_due = 0.0
-        self._episode_lock = threading.Lock()
-        self._episode: tuple[int, float] | None = None  # (index, t0 on the driver clock)
-        self._manual_episodes = False
-        self._next_episode = config.telemetry_first_episode
-        self._last_observation_wall: float | None = None
 
     # --- features --------------------------------------------------------------------------
 
@@ -170,10 +164,13 @@ class UrFf(Robot):
                 self.loop.run_ticks(self.loop.conditioner.bias_samples)
         except BaseException:
             self.driver.disconnect()
+            self.loop = None  # not connected
             raise
         self._failure = None
         self._observed_rotvec.reset()
         self._last_pose = self._last_gripper = None
+        self.episodes = EpisodeTelemetry(self.loop, self.config.telemetry_dir)
+        dataset_hooks.listen(self.episodes)  # a LeRobotDataset's episodes now delimit the logs
         if self._realtime:
             self.runner = RealTimeRunner(
                 self.loop, on_failure=self._on_failure, priority=self.config.control_thread_priority
@@ -255,7 +252,7 @@ class UrFf(Robot):
             reference,
             controller,
             SafetyLayer(self.limits),
-            TelemetryLog(max_rows=IDLE_LOG_ROWS),
+            idle_log(),
             conditioner=conditioner,
             gripper=self.gripper,
             command_interface=cfg.command_interface,
@@ -277,12 +274,11 @@ class UrFf(Robot):
     @check_if_not_connected
     def disconnect(self) -> None:
         """Stop the control thread, save the open episode, stop the robot and close everything."""
+        dataset_hooks.stop_listening(self.episodes)
         try:
             if self.runner is not None:
                 self.runner.stop()
-            with self._episode_lock:
-                if self._episode is not None:
-                    self._save_episode(None)
+            self.episodes.stop()
         finally:
             self.driver.disconnect()
             if self.gripper is not None:
@@ -290,7 +286,7 @@ class UrFf(Robot):
             for camera in self.cameras.values():
                 if camera.is_connected:
                     camera.disconnect()
-            self.loop = self.runner = None
+            self.loop = self.runner = self.episodes = None
             logger.info("%s disconnected.", self)
 
     # --- failures ----------------------------------------------------------------------------
@@ -298,9 +294,7 @@ class UrFf(Robot):
     def _on_failure(self, exc: BaseException) -> None:
         """Control thread (or lock-step step) failed: the robot is stopped; save the episode."""
         self._failure = exc
-        with self._episode_lock:
-            if self._episode is not None:
-                self._save_episode(None)
+        self.episodes.stop()
 
     def _raise_if_failed(self) -> None:
         if self.runner is not None:
@@ -333,7 +327,7 @@ class UrFf(Robot):
     @check_if_not_connected
     def get_observation(self) -> dict:
         self._raise_if_failed()
-        self._segment_episodes()
+        self.episodes.observed(self.driver.now())
         pose, twist, gripper, _ = self.loop.snapshot()
         pose = pose.copy()
         pose[3:] = self._observed_rotvec(pose[3:])
@@ -346,8 +340,6 @@ class UrFf(Robot):
                 observation[name] = self.driver.render(name, tuple(size))
         for name, camera in self.cameras.items():
             observation[name] = camera.read_latest()
-        # A pause counts from the end of a read: a slow first render or camera read is no pause.
-        self._last_observation_wall = time.monotonic()
         return observation
 
     @check_if_not_connected
@@ -424,17 +416,13 @@ class UrFf(Robot):
             return loop.reference.spline.point(loop.reference.spline.last_index)
         return pose
 
-    # --- telemetry episodes -------------------------------------------------------------------
+    # --- telemetry episodes (scripts; a recorded dataset delimits its own) ------------------------
 
     def start_episode(self, index: int, t0: float | None = None) -> None:
-        """Start logging episode ``index``; ``t0`` (s, :meth:`now`'s clock, default now) is its first frame.
-
-        Calling this switches off the automatic segmentation of ``telemetry_dir``.
-        """
+        """Start logging episode ``index``; ``t0`` (s, :meth:`now`'s clock, default now) is its first frame."""
         if not self.is_connected:
             raise DeviceNotConnectedError(f"{self} is not connected. Run `.connect()` first.")
-        self._manual_episodes = True
-        self._begin_episode(index, t0)
+        self.episodes.start(index, t0)
 
     @check_if_not_connected
     def end_episode(self, path: str | Path | None = None) -> Path | None:
@@ -442,40 +430,7 @@ class UrFf(Robot):
 
         Returns the file written, or None without an episode or without a place to save it.
         """
-        with self._episode_lock:
-            return self._save_episode(path)
-
-    def _begin_episode(self, index: int, t0: float | None) -> None:
-        with self._episode_lock:
-            if self._episode is not None:
-                self._save_episode(None)
-            rows = int(EPISODE_LOG_MAX_S * self.config.control_rate_hz)
-            self.loop.swap_telemetry(TelemetryLog(max_rows=rows))
-            self._episode = (int(index), self.driver.now() if t0 is None else float(t0))
-
-    def _save_episode(self, path) -> Path | None:
-        """Swap the episode's log out and save it (caller holds the episode lock)."""
-        if self._episode is None:
-            return None
-        index, t0 = self._episode
-        self._episode = None
-        log = self.loop.swap_telemetry(TelemetryLog(max_rows=IDLE_LOG_ROWS))
-        if path is None:
-            if self.config.telemetry_dir is None:
-                return None
-            path = Path(self.config.telemetry_dir) / f"episode_{index:06d}.npz"
-        saved = log.save(path, t0=t0)
-        logger.info("ur_ff: saved %d control ticks of episode %d to %s", len(log), index, saved)
-        return saved
-
-    def _segment_episodes(self) -> None:
-        """With ``telemetry_dir``: a get_observation after a pause starts the next episode."""
-        if self.config.telemetry_dir is None or self._manual_episodes:
-            return
-        last = self._last_observation_wall
-        if last is None or time.monotonic() - last > self.config.telemetry_gap_s:
-            self._begin_episode(self._next_episode, None)
-            self._next_episode += 1
+        return self.episodes.end(path)
 
 
 def parse_action(action: Mapping, require_pose: bool = True) -> tuple[np.ndarray | None, float | None]:
