@@ -7,8 +7,9 @@
    phase RMS tracking error, insertion force peak, Welch's t-test against the baseline); writes
    ``results.json``, PNG plots and a Rerun recording of reference vs measured trajectories.
 2. Recording: a small LeRobot dataset through LeRobot's own ``lerobot-record`` entry point
-   (``lerobot.scripts.lerobot_record.record``) with robot ``ur_ff`` (MuJoCo backend) and teleoperator
-   ``ff_scripted``, the robot's control-rate telemetry saved into the dataset.
+   (``lerobot.scripts.lerobot_record.record``, one call for all episodes, as ``lerobot-record
+   --dataset.num_episodes=N`` records) with robot ``ur_ff`` (MuJoCo backend) and teleoperator
+   ``ff_scripted`` doing trials in a row, the robot's control-rate telemetry saved into the dataset.
 3. Conversion of that dataset to the spline action space (``lerobot-ff convert``).
 
 Everything goes under ``--output-dir`` (default ``outputs/demo/<timestamp>``).
@@ -111,7 +112,7 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
     dataset_root = output_dir / "dataset"
     print(
         f"\n[2/3] Recording {size.episodes} episodes of {size.episode_time_s:g} s with lerobot-record's record() "
-        f"(robot ur_ff mujoco, teleop ff_scripted, {RATE_HZ:g} fps, real time)"
+        f"in one call (robot ur_ff mujoco, teleop ff_scripted, {RATE_HZ:g} fps, trials in a row)"
     )
     log = output_dir / "record.log"
     print(f"      (LeRobot's and the video encoder's log: {log})")
@@ -139,25 +140,22 @@ def record_dataset(root: Path, size: DemoSize, log: Path):
     """Record with LeRobot's ``record`` (what ``lerobot-record`` runs), frames counted on a progress
     bar; what LeRobot and the video encoder print goes to the file ``log``.
 
-    One ``record`` call per episode (the later ones with ``resume``), each on a freshly connected
-    simulation with its own seed: every episode is one trial from a new cube position, 8 s long
-    (the operator inserts in about 7-8 s with finite-difference feedforward; lock-step makes the
-    episodes reproducible). Trials in a row are avoided: the cone drops the cube beside the
-    fixture, and the operator's straight approach to it from above the hole hits the plate."""
+    One ``record`` call records every episode, back to back on one simulation that is never reset
+    (no reset time: the scene resets itself). The operator inserts the cube, the cone drops it at a
+    random place beside the fixture, and the operator picks it from there and inserts it again,
+    about every 7.5 s with finite-difference feedforward, so each 8 s episode holds one insertion.
+    Lock-step (each ``send_action`` advances one frame of simulation) makes the dataset
+    reproducible and leaves the simulation still while LeRobot saves an episode."""
     from lerobot.scripts.lerobot_record import record
     from tqdm import tqdm
 
     frames = round(size.episodes * size.episode_time_s * RATE_HZ)
     with tqdm(total=frames, desc="Recording", unit="frame", file=sys.stdout) as bar, _stderr_to(log):
-        for episode in range(size.episodes):
-            dataset = record(
-                record_config(root, size, episode), robot_observation_processor=_counting_pipeline(bar)
-            )
-    return dataset
+        return record(record_config(root, size), robot_observation_processor=_counting_pipeline(bar))
 
 
-def record_config(root: Path, size: DemoSize, episode: int):
-    """lerobot-record's configuration for recording episode ``episode`` (seed and telemetry index)."""
+def record_config(root: Path, size: DemoSize):
+    """lerobot-record's configuration: ``size.episodes`` episodes in a row, seed 0."""
     from lerobot.configs.dataset import DatasetRecordConfig
     from lerobot.scripts.lerobot_record import RecordConfig
 
@@ -173,12 +171,11 @@ def record_config(root: Path, size: DemoSize, episode: int):
             stiffness_translation=STIFFNESS_N_PER_M,
             mass_translation=MASS_KG,
             sim_cameras={"front": size.camera_size},
-            sim_seed=episode,
+            sim_seed=0,
             telemetry_dir=str(root / "meta" / "ff_telemetry"),
-            telemetry_first_episode=episode,
             id="demo",
         ),
-        teleop=FfScriptedConfig(rate_hz=RATE_HZ, seed=episode, id="demo"),
+        teleop=FfScriptedConfig(rate_hz=RATE_HZ, seed=0, id="demo"),
         dataset=DatasetRecordConfig(
             repo_id=REPO_ID,
             single_task=TASK_DESCRIPTION,
@@ -186,12 +183,11 @@ def record_config(root: Path, size: DemoSize, episode: int):
             fps=int(RATE_HZ),
             episode_time_s=size.episode_time_s,
             reset_time_s=0,
-            num_episodes=1,
+            num_episodes=size.episodes,
             push_to_hub=False,
             no_stamp=True,
         ),
         play_sounds=False,
-        resume=episode > 0,
     )
 
 

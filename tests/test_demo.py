@@ -66,6 +66,12 @@ def test_quick_demo_writes_every_artifact_and_prints_the_table(tmp_path):
 
     source = LeRobotDataset("lerobot_ff/demo_cube_in_hole", root=out / "dataset")
     assert source.num_episodes == 2 and source.fps == 15
+    # one record() call, trials in a row: episode 1 goes on where episode 0 stopped, no reset between
+    episodes = np.asarray(source.hf_dataset["episode_index"])
+    states = np.stack([source.hf_dataset[i]["observation.state"].numpy() for i in range(source.num_frames)])
+    boundary = int(np.argmax(episodes == 1))
+    assert np.linalg.norm(states[boundary, :3] - states[boundary - 1, :3]) < 0.05  # m, one frame apart
+    assert np.linalg.norm(states[boundary, :3] - states[0, :3]) > 0.1  # m, not back at home
     assert "observation.images.front" in source.features
     logs = sorted((out / "dataset" / "meta" / "ff_telemetry").glob("episode_*.npz"))
     assert [p.name for p in logs] == ["episode_000000.npz", "episode_000001.npz"]
