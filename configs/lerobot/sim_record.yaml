@@ -1,14 +1,13 @@
 # lerobot-record on the MuJoCo cube-in-hole scene, driven by the scripted operator.
 #
 #   lerobot-record --config_path=configs/lerobot/sim_record.yaml \
-#       --dataset.root=outputs/datasets/ff_cube_in_hole \
-#       --robot.telemetry_dir=outputs/datasets/ff_cube_in_hole/meta/ff_telemetry
+#       --dataset.root=outputs/datasets/ff_cube_in_hole
 #
 # The robot runs its 500 Hz control thread against the simulation in real time (sim_realtime), so
 # LeRobot's record loop sees it like hardware. Keep dataset.fps = robot.action_fps = teleop.rate_hz:
 # the operator publishes one target per frame and the reference's period is 1 / action_fps.
-# telemetry_dir must be <dataset.root>/meta/ff_telemetry for `lerobot-ff convert` to find the
-# control-rate log; the dataset root must not exist yet.
+# The robot saves each episode's control-rate log into <dataset.root>/meta/ff_telemetry, where
+# `lerobot-ff convert` finds it; the dataset root must not exist yet.
 robot:
   type: ur_ff
   backend: mujoco
@@ -19,7 +18,6 @@ robot:
   sim_cameras:
     front: [320, 240]
     wrist: [320, 240]
-  telemetry_dir: outputs/datasets/ff_cube_in_hole/meta/ff_telemetry
 teleop:
   type: ff_scripted
   rate_hz: 15

@@ -2,12 +2,12 @@
 #
 #   lerobot-record --config_path=configs/lerobot/ur_record.yaml \
 #       --robot.robot_ip=192.168.1.102 --teleop.port=/dev/serial/by-id/usb-FTDI_... \
-#       --dataset.repo_id=<user>/ur_cube_in_hole --dataset.root=outputs/datasets/ur_cube_in_hole \
-#       --robot.telemetry_dir=outputs/datasets/ur_cube_in_hole/meta/ff_telemetry
+#       --dataset.repo_id=<user>/ur_cube_in_hole --dataset.root=outputs/datasets/ur_cube_in_hole
 #
 # Stream mode: the leader's sampling thread feeds the 500 Hz reference directly (the dataset's
-# actions are the leader's pose at each frame); the control-rate log in telemetry_dir lets
-# `lerobot-ff convert` fit the spline action space on what the controller really tracked.
+# actions are the leader's pose at each frame); each episode's control-rate log, saved into
+# <dataset.root>/meta/ff_telemetry, lets `lerobot-ff convert` fit the spline action space on what
+# the controller really tracked.
 robot:
   type: ur_ff
   backend: rtde
@@ -18,7 +18,6 @@ robot:
   tcp_offset: [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]
   cameras:
     front: {type: opencv, index_or_path: 0, width: 640, height: 480, fps: 30}
-  telemetry_dir: outputs/datasets/ur_cube_in_hole/meta/ff_telemetry
 teleop:
   type: omy_l100
   id: leader

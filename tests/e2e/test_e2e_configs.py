@@ -89,7 +89,7 @@ def test_sim_configs_agree_on_rates_cameras_and_paths():
     assert teleoperate.robot.action_fps == teleoperate.teleop.rate_hz == teleoperate.fps == fps
     assert rollout.robot.action_fps == rollout.fps == evaluation.env.fps == fps
     assert record.robot.sim_realtime and teleoperate.robot.sim_realtime and rollout.robot.sim_realtime
-    assert Path(record.robot.telemetry_dir) == Path(record.dataset.root) / "meta" / "ff_telemetry"
+    assert record.robot.telemetry_dir is None  # ur_ff logs into the dataset's meta/ff_telemetry
     assert (train.dataset.repo_id, Path(train.dataset.root)) == (
         record.dataset.repo_id,
         Path(record.dataset.root),
@@ -105,7 +105,7 @@ def test_sim_configs_agree_on_rates_cameras_and_paths():
 def test_hardware_configs_record_in_stream_mode_and_deploy_pose_targets():
     record, rollout = parse("ur_record.yaml"), parse("ur_rollout.yaml")
     assert record.teleop.type == "omy_l100" and record.robot.reference_mode == "stream"
-    assert Path(record.robot.telemetry_dir) == Path(record.dataset.root) / "meta" / "ff_telemetry"
+    assert record.robot.telemetry_dir is None
     assert rollout.robot.reference_mode == "finite_difference"
     assert set(rollout.robot.cameras) == set(record.robot.cameras)
     assert rollout.fps == record.dataset.fps == rollout.robot.action_fps

@@ -30,6 +30,7 @@ CONTROL_RATE_HZ = 500.0  # ur_ff's default control rate
 REPO_ID = "local/ff_sim"
 EPISODES = 2
 EPISODE_S = 4
+STREAMING_EPISODE_S = 2
 CAMERAS = ("front", "wrist")
 WIDTH, HEIGHT = 96, 72  # px
 SIM_CAMERAS = "--robot.sim_cameras={" + ", ".join(f"{c}: [{WIDTH}, {HEIGHT}]" for c in CAMERAS) + "}"
@@ -90,16 +91,44 @@ def train(dataset_root: Path, output_dir: Path, workdir: Path, repo_id: str = RE
     return output_dir / "checkpoints" / "last" / "pretrained_model", output
 
 
-def concatenated_logs(directory: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
-    """Arrays ``keys`` of every telemetry log in ``directory``, joined in episode order."""
-    paths = sorted(directory.glob("episode_*.npz"))
-    assert paths, f"no telemetry in {directory}"
-    arrays = {key: [] for key in keys}
-    for path in paths:
+def run_log(directory: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
+    """Arrays ``keys`` of the one log ur_ff keeps of a connection that recorded no episode."""
+    paths = sorted(directory.iterdir())
+    assert [path.name.startswith("run_") for path in paths] == [True], f"expected one run_*.npz: {paths}"
+    with np.load(paths[0]) as log:
+        return [log[key] for key in keys]
+
+
+def check_episode_logs(folder: Path, dataset_root: Path, episodes: int, episode_s: float) -> None:
+    """The robot's telemetry (docs/ARCHITECTURE.md) maps onto the dataset's episodes: one file each,
+    on the episode's clock, covering every frame and nothing after the episode, and measuring what
+    the observations saw."""
+    logs = sorted(folder.glob("*.npz"))
+    dataset = load_dataset(dataset_root)
+    assert dataset.num_episodes == episodes
+    assert [log.name for log in logs] == [f"episode_{index:06d}.npz" for index in range(episodes)]
+    for episode, path in enumerate(logs):
+        columns = episode_columns(dataset, episode)
+        frames_t = columns["timestamp"]
         with np.load(path) as log:
-            for key in keys:
-                arrays[key].append(log[key])
-    return [np.concatenate(arrays[key]) for key in keys]
+            assert {"t", "x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command", "limit_flags"} <= set(
+                log.files
+            )
+            t, x, xd_d = log["t"], log["x"], log["xd_d"]
+        assert np.median(np.diff(t)) == pytest.approx(1 / CONTROL_RATE_HZ, rel=1e-3)
+        assert t[0] <= 1 / CONTROL_RATE_HZ
+        # Simulated time kept up with the wall clock of the record loop (lerobot-ff convert needs it).
+        assert t[-1] >= frames_t[-1] - 0.5 / FPS, f"episode {episode}: log ends at {t[-1]:.3f} s"
+        # It ends one frame period after the episode's last frame (simulated time never runs ahead).
+        assert t[-1] < episode_s + 1 / FPS, f"episode {episode}: log ends at {t[-1]:.3f} s"
+        # Every later frame's observation is a state of the log (the latest tick's), and never seen
+        # before its frame's timestamp: the log runs on the episode's clock. (Frames lag their
+        # timestamps when the record loop falls behind, say for a stall under load; never lead them.)
+        for frame, state in enumerate(columns["observation.state"][1:, :3], start=1):
+            seen = np.flatnonzero(np.linalg.norm(x[:, :3] - state, axis=1) < 1e-5)
+            assert len(seen), f"episode {episode}: the observation of frame {frame} is not in the log"
+            assert t[seen[-1]] >= frames_t[frame] - 1 / FPS, f"episode {episode}: frame {frame} early"
+        assert np.abs(xd_d[:, :3]).max() > 0.01  # m/s: the reference carried velocity feedforward
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +144,6 @@ def recording(workdir) -> Recording:
         f"--config_path={CONFIGS / 'sim_record.yaml'}",
         f"--dataset.repo_id={REPO_ID}",
         f"--dataset.root={root}",
-        f"--robot.telemetry_dir={root / 'meta' / 'ff_telemetry'}",
         f"--dataset.num_episodes={EPISODES}",
         f"--dataset.episode_time_s={EPISODE_S}",
         "--robot.sim_seed=0",
@@ -181,27 +209,29 @@ def test_record_keeps_real_time_and_the_robot_tracks_the_operator(recording):
 
 
 def test_record_writes_one_control_rate_log_per_episode(recording):
-    """The robot's telemetry (docs/ARCHITECTURE.md) maps onto the dataset's episodes: one file each,
-    on the frame clock, covering every frame, and measuring what the observations saw."""
-    logs = sorted((recording.root / "meta" / "ff_telemetry").glob("*.npz"))
-    assert [log.name for log in logs] == [f"episode_{index:06d}.npz" for index in range(EPISODES)]
-    dataset = load_dataset(recording.root)
-    for episode, path in enumerate(logs):
-        columns = episode_columns(dataset, episode)
-        frames_t = columns["timestamp"]
-        with np.load(path) as log:
-            assert {"t", "x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command", "limit_flags"} <= set(
-                log.files
-            )
-            t, x, xd_d = log["t"], log["x"], log["xd_d"]
-        assert np.median(np.diff(t)) == pytest.approx(1 / CONTROL_RATE_HZ, rel=1e-3)
-        assert t[0] <= 1 / CONTROL_RATE_HZ
-        # Simulated time kept up with the wall clock of the record loop (lerobot-ff convert needs it).
-        assert t[-1] >= frames_t[-1] - 0.5 / FPS, f"episode {episode}: log ends at {t[-1]:.3f} s"
-        measured = np.stack([np.interp(frames_t, t, x[:, axis]) for axis in range(3)], axis=1)
-        error = np.linalg.norm(measured - columns["observation.state"][:, :3], axis=1)
-        assert np.median(error) < 0.005, f"episode {episode}: log vs observations {np.median(error):.4f} m"
-        assert np.abs(xd_d[:, :3]).max() > 0.01  # m/s: the reference carried velocity feedforward
+    """No flag needed: the dataset tells ur_ff where its episodes are and where it lives."""
+    check_episode_logs(recording.root / "meta" / "ff_telemetry", recording.root, EPISODES, EPISODE_S)
+
+
+def test_record_with_streaming_encoding_still_writes_one_log_per_episode(workdir):
+    """LeRobot's recommended streaming encoding makes save_episode instant and the scene has no
+    reset period: episodes follow each other without a pause. telemetry_dir moves the logs."""
+    root, telemetry = workdir / "datasets" / "ff_sim_streaming", workdir / "streaming_telemetry"
+    run_cli(
+        "lerobot-record",
+        f"--config_path={CONFIGS / 'sim_record.yaml'}",
+        "--dataset.repo_id=local/ff_sim_streaming",
+        f"--dataset.root={root}",
+        "--dataset.streaming_encoding=true",
+        "--dataset.num_episodes=2",
+        f"--dataset.episode_time_s={STREAMING_EPISODE_S}",
+        f"--robot.telemetry_dir={telemetry}",
+        "--robot.sim_seed=1",
+        f"--robot.sim_cameras={{front: [{WIDTH}, {HEIGHT}]}}",
+        cwd=workdir,
+    )
+    assert not (root / "meta" / "ff_telemetry").exists()
+    check_episode_logs(telemetry, root, 2, STREAMING_EPISODE_S)
 
 
 # --- lerobot-train, lerobot-eval ---------------------------------------------------------------------
@@ -302,16 +332,14 @@ def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, w
         "--duration=3",
         SIM_CAMERAS,
         "--robot.sim_seed=0",
-        f"--robot.telemetry_dir={telemetry}",
+        f"--robot.telemetry_dir={telemetry}",  # no dataset: the whole run is one log
         # An untrained policy may point anywhere: keep the TCP 10 cm above the fixture (m).
         "--robot.workspace_min_m=[-0.9, -0.9, 0.25]",
         cwd=workdir,
     )
     assert "Base strategy control loop started" in output and "Rollout finished" in output
     assert "Could not return to initial position" not in output
-    # A slow step (the first inference) is a pause to the robot's episode segmentation: the run may
-    # span several logs, in order.
-    x_d, x = concatenated_logs(telemetry, ("x_d", "x"))
+    x_d, x = run_log(telemetry, ("x_d", "x"))
     assert np.linalg.norm(x_d[:, :3] - x_d[0, :3], axis=1).max() > 0.002  # m: the policy moved the reference
     assert x[:, 2].min() > 0.24  # m: the workspace box held
     # lerobot-rollout returns home by sending the observation's *.pos keys.
@@ -335,12 +363,12 @@ def test_teleoperate_lets_the_scripted_operator_drive_ur_ff(workdir, mode, args)
         f"--config_path={CONFIGS / 'sim_teleoperate.yaml'}",
         "--teleop_time_s=4",
         "--robot.sim_seed=0",
-        f"--robot.telemetry_dir={telemetry}",
+        f"--robot.telemetry_dir={telemetry}",  # no dataset: the whole run is one log
         *args,
         cwd=workdir,
     )
     cube = MujocoDriver(seed=0, camera_size=None).cube_pose()  # where the seeded scene put the cube
-    x_d, x, gripper_d = concatenated_logs(telemetry, ("x_d", "x", "gripper_d"))
+    x_d, x, gripper_d = run_log(telemetry, ("x_d", "x", "gripper_d"))
     distance = np.linalg.norm(x_d[:, :2] - cube[:2], axis=1)  # m, horizontal
     assert distance.min() < 0.01 < distance[0], f"the tool came {distance.min():.3f} m close to the cube"
     assert gripper_d[0] == 0.0 and gripper_d.max() == 1.0  # it closed the gripper (on the cube)

@@ -25,25 +25,27 @@ logger = logging.getLogger(__name__)
 HOOK_MARK = "__lerobot_ff_hook__"  # set on a wrapper: a method carrying it is never wrapped again
 
 _listeners: weakref.WeakSet = weakref.WeakSet()
-_install_lock = threading.Lock()
+_lock = threading.Lock()  # guards _listeners and the installation
 
 
 def listen(listener) -> None:
     """Install the wrappers (if not yet) and notify ``listener`` (held weakly) of every dataset's episodes."""
     install_dataset_hooks()
-    _listeners.add(listener)
+    with _lock:
+        _listeners.add(listener)
 
 
 def stop_listening(listener) -> None:
     """No more notifications for ``listener`` (no-op if it was not listening)."""
-    _listeners.discard(listener)
+    with _lock:
+        _listeners.discard(listener)
 
 
 def install_dataset_hooks() -> None:
     """Wrap ``LeRobotDataset.add_frame``, ``save_episode`` and ``clear_episode_buffer`` (idempotent)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    with _install_lock:
+    with _lock:
         for name, wrap in (
             ("add_frame", _wrap_add_frame),
             ("save_episode", _wrap_save_episode),
@@ -58,7 +60,9 @@ def install_dataset_hooks() -> None:
 
 def _notify(event: str, dataset, *arguments) -> None:
     """Call ``listener.<event>(dataset, *(argument(dataset) for each argument))`` on every listener."""
-    for listener in list(_listeners):
+    with _lock:
+        listeners = list(_listeners)
+    for listener in listeners:
         try:
             getattr(listener, event)(dataset, *(argument(dataset) for argument in arguments))
         except Exception:  # noqa: BLE001 - the dataset's caller must never see a listener's failure

@@ -67,8 +67,8 @@ class Episode:
     """An open episode log; times in s on the driver clock."""
 
     t0: float  # the first frame
-    index: int | None = None  # a script's episode; a dataset's episode gets its index at the save
-    dataset: object | None = None  # the LeRobotDataset whose frames these are
+    index: int
+    dataset: object | None = None  # the LeRobotDataset whose frames these are (None: a script's)
     last_frame: float | None = None
     earlier: dict[str, np.ndarray] | None = None  # rows since t0 logged before the episode's own log
 
@@ -106,7 +106,8 @@ class EpisodeTelemetry:
                 return
             t = self._now() if self.observed_at is None else self.observed_at
             if self.episode is None:
-                self._open(Episode(t0=t, dataset=dataset))
+                # The buffer was created with (and will be saved under) the dataset's episode count.
+                self._open(Episode(t0=t, index=dataset.meta.total_episodes, dataset=dataset))
             if self.episode.dataset is dataset:
                 self.episode.last_frame = t
 
@@ -192,11 +193,8 @@ class EpisodeTelemetry:
         return saved
 
     def _open_path(self) -> Path | None:
-        """Where the open episode goes: a dataset's gets the index its buffer would be saved as."""
-        episode = self.episode
-        if episode.index is not None:
-            return self._path(episode.index, None)
-        return self._path(episode.dataset.meta.total_episodes, episode.dataset)
+        """Where the open episode goes."""
+        return self._path(self.episode.index, self.episode.dataset)
 
     def _path(self, index: int, dataset) -> Path | None:
         """``<telemetry_dir>/episode_XXXXXX.npz``, else the dataset's; None with neither."""
