@@ -43,8 +43,8 @@ CUBE_START_YAW = (-np.pi / 4, np.pi / 4)
 # (for the insertion force peak), beyond resting on the rim.
 HOLE_REGION_ABOVE = 0.01
 # rad: how far from the middle of a gap between the legs a drop is aimed. Measured in lock-step
-# drops: up to 33 deg off the middle the cube leaves cleanly and rests flat on the table 0.15-0.19 m
-# from the hole axis; from about 36 deg it can catch a leg.
+# drops: up to 36 deg off the middle the cube leaves cleanly and rests flat on the table 0.15-0.22 m
+# from the hole axis; from about 39 deg it can catch a leg.
 CONE_EXIT_SPREAD = math.radians(20.0)
 
 

@@ -7,10 +7,11 @@
   hole 41 mm wide: 1 mm clearance IN TOTAL (0.5 mm per side), the paper's "1 mm margin"; the
   hole's edge has a 1 mm x 45 deg chamfer, so a cube within about 1.5 mm of the axis is guided in
   by the contact (if the robot is compliant enough to follow) and one further off jams. The plate
-  stands on four legs. Under the hole a low cone (apex 60 mm high, 12 mm off the hole axis towards
-  +x; a skirt of radius 120 mm that reaches past the legs onto the table) deflects a cube that falls
-  through towards -x, out between the two western legs; it rolls off the skirt and comes to rest
-  about 0.14 m from the hole axis, clear of the plate for the gripper's palm. The simulation driver
+  stands on four legs. Under the hole a cone (apex 85 mm high, 12 mm off the hole axis towards +x)
+  on a drum (radius 100 mm, 30 mm high, around the legs' feet) deflects a cube that falls through
+  towards -x, out between the two western legs; it slides off the drum's edge, too high to lean
+  on, and comes to rest flat on the table 0.165-0.22 m from the hole axis, clear of the plate and
+  the drum for the gripper. The simulation driver
   turns this cone about the hole axis (its compiled geom pos and quat; MuJoCo re-centres meshes) at
   every scene reset and whenever a cube enters the hole from above, so each drop leaves through a
   randomly chosen gap between the legs, in a random direction near that gap's middle
@@ -38,15 +39,15 @@
     <material name="fixture" rgba="0.85 0.85 0.8 1" specular="0.1" reflectance="0"/>
     <material name="cone" rgba="0.9 0.6 0.2 1" specular="0.1" reflectance="0"/>
     <material name="cube" rgba="0.8 0.1 0.1 1" specular="0.1" reflectance="0"/>
-    <mesh name="cone" vertex="0.012 0 0.07
-      0.12 0 0.01  0.1159 0.0311 0.01  0.1039 0.06 0.01  0.0849 0.0849 0.01  0.06 0.1039 0.01  0.0311 0.1159 0.01
-      0 0.12 0.01  -0.0311 0.1159 0.01  -0.06 0.1039 0.01  -0.0849 0.0849 0.01  -0.1039 0.06 0.01  -0.1159 0.0311 0.01
-      -0.12 0 0.01  -0.1159 -0.0311 0.01  -0.1039 -0.06 0.01  -0.0849 -0.0849 0.01  -0.06 -0.1039 0.01  -0.0311 -0.1159 0.01
-      0 -0.12 0.01  0.0311 -0.1159 0.01  0.06 -0.1039 0.01  0.0849 -0.0849 0.01  0.1039 -0.06 0.01  0.1159 -0.0311 0.01
-      0.12 0 0  0.1159 0.0311 0  0.1039 0.06 0  0.0849 0.0849 0  0.06 0.1039 0  0.0311 0.1159 0
-      0 0.12 0  -0.0311 0.1159 0  -0.06 0.1039 0  -0.0849 0.0849 0  -0.1039 0.06 0  -0.1159 0.0311 0
-      -0.12 0 0  -0.1159 -0.0311 0  -0.1039 -0.06 0  -0.0849 -0.0849 0  -0.06 -0.1039 0  -0.0311 -0.1159 0
-      0 -0.12 0  0.0311 -0.1159 0  0.06 -0.1039 0  0.0849 -0.0849 0  0.1039 -0.06 0  0.1159 -0.0311 0"/>
+    <mesh name="cone" vertex="0.012 0 0.085
+      0.1 0 0.03  0.0966 0.0259 0.03  0.0866 0.05 0.03  0.0707 0.0707 0.03  0.05 0.0866 0.03  0.0259 0.0966 0.03
+      0 0.1 0.03  -0.0259 0.0966 0.03  -0.05 0.0866 0.03  -0.0707 0.0707 0.03  -0.0866 0.05 0.03  -0.0966 0.0259 0.03
+      -0.1 0 0.03  -0.0966 -0.0259 0.03  -0.0866 -0.05 0.03  -0.0707 -0.0707 0.03  -0.05 -0.0866 0.03  -0.0259 -0.0966 0.03
+      0 -0.1 0.03  0.0259 -0.0966 0.03  0.05 -0.0866 0.03  0.0707 -0.0707 0.03  0.0866 -0.05 0.03  0.0966 -0.0259 0.03
+      0.1 0 0  0.0966 0.0259 0  0.0866 0.05 0  0.0707 0.0707 0  0.05 0.0866 0  0.0259 0.0966 0
+      0 0.1 0  -0.0259 0.0966 0  -0.05 0.0866 0  -0.0707 0.0707 0  -0.0866 0.05 0  -0.0966 0.0259 0
+      -0.1 0 0  -0.0966 -0.0259 0  -0.0866 -0.05 0  -0.0707 -0.0707 0  -0.05 -0.0866 0  -0.0259 -0.0966 0
+      0 -0.1 0  0.0259 -0.0966 0  0.05 -0.0866 0  0.0707 -0.0707 0  0.0866 -0.05 0  0.0966 -0.0259 0"/>
   </asset>
 
   <default>
@@ -86,7 +87,7 @@
       <geom name="leg_se" type="cylinder" size="0.008 0.065" pos="0.057 -0.057 0.065" material="fixture"/>
       <geom name="leg_sw" type="cylinder" size="0.008 0.065" pos="-0.057 -0.057 0.065" material="fixture"/>
       <!-- slippery (its friction overrides the cube's: priority): a cube that tumbles off the
-           apex slides on off the skirt instead of wedging against its rim -->
+           apex slides on off the drum instead of stopping on the slope -->
       <geom name="cone" type="mesh" mesh="cone" material="cone" friction="0.1 0.005 0.0001" priority="1"/>
     </body>
 
