@@ -143,7 +143,7 @@ def record_dataset(root: Path, size: DemoSize, log: Path):
     One ``record`` call records every episode, back to back on one simulation that is never reset
     (no reset time: the scene resets itself). The operator inserts the cube, the cone drops it at a
     random place beside the fixture, and the operator picks it from there and inserts it again,
-    about every 7.5 s with finite-difference feedforward, so each 8 s episode holds one insertion.
+    every 7-9 s with finite-difference feedforward: each 8 s episode holds one insertion.
     Lock-step (each ``send_action`` advances one frame of simulation) makes the dataset
     reproducible and leaves the simulation still while LeRobot saves an episode."""
     from lerobot.scripts.lerobot_record import record
