@@ -201,9 +201,10 @@ def test_record_keeps_real_time_and_the_robot_tracks_the_operator(recording):
     for episode in range(EPISODES):
         columns = episode_columns(dataset, episode)
         assert 0.8 * nominal <= len(columns["timestamp"]) <= nominal  # the loop kept (nearly) up
-        # FD linear: the reference reaches frame k's target a frame later; the robot follows closely.
+        # FD linear: the reference reaches frame k's target one frame later, when frame k + 1 is
+        # observed; with velocity feedforward the robot is there too.
         state, action = columns["observation.state"], columns["action"]
-        error = np.linalg.norm(state[2:, :3] - action[:-2, :3], axis=1)
+        error = np.linalg.norm(state[1:, :3] - action[:-1, :3], axis=1)
         assert np.median(error) < 0.01, f"episode {episode}: median tracking error {np.median(error):.4f} m"
     assert "control loop stopped" not in recording.output
 
