@@ -6,21 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lerobot_ff.sim.scene import HoleGeometry
 from lerobot_ff.teleoperators.ff_scripted.operator import DECISION_PERIOD_S, ScriptedOperator
-from lerobot_ff.teleoperators.ff_scripted.planner import Perception, Phase, tool_down
+from lerobot_ff.teleoperators.ff_scripted.planner import Perception, Phase
+from tests.teleoperators.ff_scripted.test_ff_scripted_planner import CUBE, HOLE, HOME
 
-HOLE = HoleGeometry(
-    centre=(0.15, 0.5),
-    half_width=0.0205,
-    chamfer=0.001,
-    top_z=0.15,
-    bottom_z=0.13,
-    cube_half=0.02,
-    plate_half=0.065,
-)
-CUBE = np.array([-0.1, 0.45, 0.02, 0.0, 0.0, 0.3])  # on the table, yawed 0.3 rad
-HOME = np.concatenate([[-0.13, 0.49, 0.33], tool_down(0.0)])
 LOOK_S = 0.01  # s between the calls that let the operator look and decide
 
 
