@@ -90,8 +90,14 @@ class TelemetryLog:
 
     def save(self, path: str | Path, t0: float = 0.0) -> Path:
         """Write the log as ``.npz`` (parents created); returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("wb") as f:
-            np.savez(f, **self.arrays(t0))
-        return path
+        return save_rows(path, self.arrays(t0))
+
+
+def save_rows(path: str | Path, rows: dict[str, np.ndarray]) -> Path:
+    """Write telemetry rows (the fields of :meth:`TelemetryLog.arrays`) as one ``.npz`` (parents
+    created); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("wb") as f:
+        np.savez(f, **rows)
+    return path

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_ff.control import ControlLoop, TelemetryLog
+from lerobot_ff.control.telemetry import save_rows
 from lerobot_ff.datasets.telemetry import telemetry_path
 
 logger = logging.getLogger(__name__)
@@ -52,14 +53,6 @@ def rows_between(
     t = rows["t"]
     keep = t >= start if end is None else (t >= start) & (t < end)
     return {name: values[keep] for name, values in rows.items()}
-
-
-def save_rows(path: Path, rows: dict[str, np.ndarray]) -> Path:
-    """Write telemetry rows as one ``.npz`` (parents created); returns the path."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("wb") as f:
-        np.savez(f, **rows)
-    return path
 
 
 @dataclass
