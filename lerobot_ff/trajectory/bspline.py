@@ -149,14 +149,19 @@ class StreamingBSpline:
 
     ``reset(point, t0)`` starts the knot grid at ``t0`` (s) with the curve at rest at ``point``:
     ``P_{-1}..P_{lookahead-1}`` are set to ``point``. Each ``push`` then appends the next control
-    point ``P_lookahead, P_lookahead+1, ...`` (knot of ``P_j`` at ``t0 + j h``), never revised.
-    ``sample(t)`` evaluates segment ``floor((t - t0) / h)`` from ``P_{i-1}..P_{i+2}``; points not
-    received yet are padded with the last one (the curve comes to rest there), points before
-    ``P_{-1}`` equal ``P_{-1}``. With ``lookahead=2`` and one push per frame, frame ``k``'s push
+    point ``P_lookahead, P_lookahead+1, ...`` (knot of ``P_j`` at ``t0 + j h``), never revised once
+    sampled. ``sample(t)`` evaluates segment ``floor((t - t0) / h)`` from ``P_{i-1}..P_{i+2}``;
+    points not received yet are padded with the last one (the curve comes to rest there), points
+    before ``P_{-1}`` equal ``P_{-1}``. With ``lookahead=2`` and one push per frame, frame ``k``'s push
     completes segment ``k`` exactly when it starts.
 
     ``max_point_step`` (units of the points, scalar or ``(dim,)``) clips each new point's change
     relative to the previous one; ``num_clipped`` counts the points that were clipped.
+
+    ``replace_last(point)`` swaps the newest pushed point for another while no sample has used it
+    (no segment sampled so far reaches it: segment ``i`` uses points up to ``P_{i+2}``), so the
+    curve sampled so far is unchanged and stays C2; points arriving faster than the knots can then
+    take one knot each, the latest winning.
 
     Hot path: the last ``lookahead + 6`` points live in a ring buffer (a segment needing an older
     point raises ``ValueError``); a segment's power-basis coefficients are computed once, so a
@@ -190,6 +195,7 @@ class StreamingBSpline:
         self.t0: float | None = None
         self.last_index = -1
         self.num_clipped = 0
+        self._latest_segment = -math.inf  # highest segment sampled since reset
 
     def reset(self, point, t0: float) -> None:
         """Start a new curve at rest at ``point`` ``(dim,)`` with knot 0 at ``t0`` (s)."""
@@ -201,6 +207,7 @@ class StreamingBSpline:
         self.last_index = self.lookahead - 1
         self.num_clipped = 0
         self._cached_segment = None
+        self._latest_segment = -math.inf
 
     def push(self, point) -> np.ndarray:
         """Append the next control point ``(dim,)``; returns the point stored (after clipping)."""
@@ -216,6 +223,30 @@ class StreamingBSpline:
         self.last_index += 1
         self._ring[self.last_index % self._capacity] = point
         return point.copy()
+
+    @property
+    def can_replace_last(self) -> bool:
+        """Whether the newest point was pushed (not set by ``reset``) and no sample has used it yet."""
+        return self.last_index >= self.lookahead and self.last_index > self._latest_segment + 2
+
+    def replace_last(self, point) -> np.ndarray:
+        """Replace the newest point by ``point`` ``(dim,)`` (clipped against the one before it, like
+        :meth:`push`); returns the point stored. ``ValueError`` if a sample has used the newest point
+        or ``reset`` set it (see :attr:`can_replace_last`); nothing changes then."""
+        if self.t0 is None:
+            raise RuntimeError("StreamingBSpline.replace_last() before reset(point, t0)")
+        point = self._check_point(point)
+        if not self.can_replace_last:
+            raise ValueError(
+                f"control point {self.last_index} cannot be replaced: "
+                + (
+                    "reset set it, no point has been pushed since"
+                    if self.last_index < self.lookahead
+                    else f"segment {self._latest_segment} has been sampled and uses it"
+                )
+            )
+        self.last_index -= 1  # the unused newest point's slot is written again by push
+        return self.push(point)
 
     def point(self, j: int) -> np.ndarray:
         """Control point ``P_j`` as the evaluator uses it (padded/clamped), ``(dim,)``."""
@@ -257,6 +288,8 @@ class StreamingBSpline:
             slots = [self._slot(j) for j in range(i - 1, i + 3)]
             np.dot(_POWER_FROM_POINTS, self._ring[slots], out=self._coefficients)
             self._cached_segment = key
+            if i > self._latest_segment:
+                self._latest_segment = i
         u = s - i
         h = self.h
         powers = self._powers_view

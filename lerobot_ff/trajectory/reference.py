@@ -193,6 +193,14 @@ class SplineReference:
         self._last_point = self.spline.push(_unwrap_against(pose, self._last_point))
         self._last_update_time = t
 
+    def replace_last(self, t: float, pose) -> None:
+        """Like :meth:`update`, but ``pose`` replaces the newest control point, which no sample may have
+        used yet (:meth:`StreamingBSpline.replace_last`); ``ValueError`` otherwise, nothing changed."""
+        pose, t = _check_pose(pose), _check_time(t)
+        previous = self.spline.point(self.spline.last_index - 1)
+        self._last_point = self.spline.replace_last(_unwrap_against(pose, previous))
+        self._last_update_time = t
+
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         values = self.spline.sample_array(t)  # rows: pose, rotvec rates, rotvec accelerations
         pose, rate, rate_of_rate = values.tolist()

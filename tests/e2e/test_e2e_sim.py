@@ -323,9 +323,10 @@ def test_act_trains_on_the_spline_action_space_and_runs_in_spline_mode(converted
 # --- lerobot-rollout, lerobot-teleoperate ------------------------------------------------------------
 
 
-def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, workdir):
+@pytest.mark.parametrize("mode", ["finite_difference", "spline"])
+def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, workdir, mode):
     model, _ = checkpoint
-    telemetry = workdir / "rollout_telemetry"
+    telemetry = workdir / f"rollout_telemetry_{mode}"
     output = run_cli(
         "lerobot-rollout",
         f"--config_path={CONFIGS / 'sim_rollout.yaml'}",
@@ -333,6 +334,7 @@ def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, w
         "--duration=3",
         SIM_CAMERAS,
         "--robot.sim_seed=0",
+        f"--robot.reference_mode={mode}",  # spline: the pose policy's actions act as control points
         f"--robot.telemetry_dir={telemetry}",  # no dataset: the whole run is one log
         # An untrained policy may point anywhere: keep the TCP 10 cm above the fixture (m).
         "--robot.workspace_min_m=[-0.9, -0.9, 0.25]",
@@ -340,11 +342,15 @@ def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, w
     )
     assert "Base strategy control loop started" in output and "Rollout finished" in output
     assert "Could not return to initial position" not in output
+    # Returning home sends 50 Hz poses: a spline robot keeps the latest for each knot, and says so.
+    assert ("arrive faster than action_fps" in output) == (mode == "spline")
     x_d, x = run_log(telemetry, ("x_d", "x"))
     assert np.linalg.norm(x_d[:, :3] - x_d[0, :3], axis=1).max() > 0.002  # m: the policy moved the reference
     assert x[:, 2].min() > 0.24  # m: the workspace box held
     # lerobot-rollout returns home by sending the observation's *.pos keys.
     assert np.linalg.norm(x_d[-1, :3] - x_d[0, :3]) < 0.005
+    if mode == "spline":  # the tool too: ur_ff lets the curve come to rest before it disconnects
+        assert np.linalg.norm(x[-1, :3] - x_d[0, :3]) < 0.002
 
 
 @pytest.mark.parametrize(

@@ -2,6 +2,7 @@
 telemetry episodes and every failure path, with the real control thread at 500 Hz."""
 
 import inspect
+import logging
 import time
 
 import numpy as np
@@ -187,7 +188,7 @@ def test_action_validation(fake_ur, tmp_path):
         robot.disconnect()
 
 
-def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path):
+def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
     robot = make_robot(fake_ur, tmp_path, reference_mode="spline", spline_max_point_step=0.01)
     robot.connect()
     try:
@@ -199,9 +200,20 @@ def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path):
         jump[1] += 0.5
         accepted = robot.send_action(action(jump))
         assert accepted["y.pos"] == pytest.approx(start[1] + 0.05 * 15 / FPS + 0.01)  # max_point_step
-        with pytest.raises(ValueError, match="faster than action_fps"):
+        # A burst faster than the knots: the newest point, not yet used by the curve, is replaced
+        # (clipped against the point before it), so the points never run ahead of the knot grid.
+        with caplog.at_level(logging.WARNING):
             for _ in range(10):
-                robot.send_action(action(jump))
+                accepted = robot.send_action(action(jump))
+                np.testing.assert_array_equal(
+                    [accepted[key] for key in POSE_KEYS], spline.point(spline.last_index)
+                )
+                assert accepted["y.pos"] == pytest.approx(spline.point(spline.last_index - 1)[1] + 0.01)
+                segment = (robot.now() - spline.t0) // spline.h
+                assert spline.last_index <= segment + spline.lookahead + 1
+        assert spline.last_index < spline.lookahead + 15 + 10  # points were replaced
+        warnings = [r for r in caplog.records if "arrive faster than action_fps" in r.getMessage()]
+        assert len(warnings) == 1  # once for the burst
         assert not robot.runner.error
     finally:
         robot.disconnect()

@@ -3,9 +3,9 @@
 Life cycle: ``connect()`` opens the backend (ur_rtde or MuJoCo), sets TCP, payload and zeroes the
 F/T sensor, connects gripper and cameras, starts the reference at rest at the measured pose and
 starts the 500 Hz control thread. ``send_action`` turns each action into a reference update;
-``get_observation`` reads the control loop's latest measurement. ``disconnect()`` stops the
-thread and leaves the robot stopped. The math lives in ``lerobot_ff.control`` and
-``lerobot_ff.trajectory``; this file only wires it to LeRobot.
+``get_observation`` reads the control loop's latest measurement. ``disconnect()`` lets a spline
+come to rest at its last control point, stops the thread and leaves the robot stopped. The math
+lives in ``lerobot_ff.control`` and ``lerobot_ff.trajectory``; this file only wires it to LeRobot.
 
 Actions (``x.pos .. rz.pos``, ``gripper.pos``): the TCP pose in the base frame (m, rotation vector
 rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validation:
@@ -17,7 +17,11 @@ rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validat
   clipped; the returned action is what was accepted;
 - an all-zero pose (0.6.1's RTC queue zero-pads its prefix; the base origin is unreachable) is
   read as "no new target": the previous accepted action is repeated;
-- extra observation keys that lerobot-rollout sends when it returns home are ignored.
+- extra observation keys that lerobot-rollout sends when it returns home are ignored;
+- spline mode takes one control point per knot (``1 / action_fps``): a point that arrives before
+  the curve has used the newest one replaces it (lerobot-rollout returns home at 50 Hz), so the
+  curve stays C2 and follows the latest pose; a warning says so once per burst (until the actions
+  pause and the reference restarts).
 
 Stream mode: a teleoperator in the same process calls :meth:`UrFf.feed_stream` at its own rate;
 ``send_action`` then only sets the gripper.
@@ -33,6 +37,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
@@ -106,6 +111,7 @@ class UrFf(Robot):
         self._failure: BaseException | None = None
         self._last_pose: np.ndarray | None = None  # last accepted pose target / control point
         self._last_gripper: float | None = None
+        self._coalescing = False  # spline mode: points replaced since the reference last restarted
         self._sim_ticks_due = 0.0
 
     # --- features --------------------------------------------------------------------------
@@ -277,6 +283,7 @@ class UrFf(Robot):
         dataset_hooks.stop_listening(self.episodes)
         try:
             if self.runner is not None:
+                self._let_spline_come_to_rest()
                 self.runner.stop()
             self.episodes.stop()
         finally:
@@ -288,6 +295,18 @@ class UrFf(Robot):
                     camera.disconnect()
             self.loop = self.runner = self.episodes = None
             logger.info("%s disconnected.", self)
+
+    def _let_spline_come_to_rest(self) -> None:
+        """Real-time spline mode: the control thread runs on until the curve has reached its last
+        control point (at most lookahead + 2 knots), so the robot stops where the last action asked
+        (lerobot-rollout disconnects 20 ms after its last pose home; the curve trails it by 1-2 knots)."""
+        if self.config.reference_mode != "spline" or not self.runner.running:
+            return
+        spline = self.loop.reference.spline
+        at_rest = spline.t0 + (spline.last_index + 1) * spline.h  # s: from then on every point is the last
+        deadline = time.monotonic() + (spline.lookahead + 3) * spline.h  # s, wall clock
+        while self.runner.running and self.driver.now() < at_rest and time.monotonic() < deadline:
+            time.sleep(self.loop.dt)
 
     # --- failures ----------------------------------------------------------------------------
 
@@ -399,22 +418,36 @@ class UrFf(Robot):
         timeout = self.limits.stale_timeout_s
         paused = last is None or (timeout is not None and t - last > timeout)
         if self.config.reference_mode == "spline":
-            spline = loop.reference.spline
-            segment = math.floor((t - spline.t0) / spline.h)
-            if not paused and spline.last_index > segment + spline.lookahead + 2:
-                raise ValueError(
-                    f"spline mode: control points arrive faster than action_fps = {self.config.action_fps} "
-                    f"(point {spline.last_index + 1} would be due at knot {segment}); "
-                    "send exactly one action per 1/action_fps s"
-                )
-            # The curve has come to rest at its last point: restart the knot grid there, now.
-            paused = paused or spline.last_index < segment - 1
+            return self._update_spline(t, pose, paused)
         if paused:
             loop.reset_reference(t)
         loop.update_reference(t, pose)
-        if self.config.reference_mode == "spline":
-            return loop.reference.spline.point(loop.reference.spline.last_index)
         return pose
+
+    def _update_spline(self, t: float, pose: np.ndarray, paused: bool) -> np.ndarray:
+        """One control point per knot: a point arriving before the curve has used the newest one
+        replaces it (the curve stays C2, the latest pose wins); returns the point stored."""
+        loop, reference = self.loop, self.loop.reference
+        spline = reference.spline
+        if paused or spline.last_index < math.floor((t - spline.t0) / spline.h) - 1:
+            # The curve has come to rest at its last point: restart the knot grid there, now.
+            loop.reset_reference(t)
+            self._coalescing = False
+        with loop.lock:  # decide and store between two ticks: a tick may start using the newest point
+            replace = spline.can_replace_last
+            if replace:
+                reference.replace_last(t, pose)
+            else:
+                reference.update(t, pose)
+            stored = spline.point(spline.last_index)
+        if replace and not self._coalescing:
+            logger.warning(
+                "spline mode: control points arrive faster than action_fps = %g Hz: each knot takes the "
+                "latest (lerobot-rollout returning home sends 50 Hz; a policy should send one per knot)",
+                self.config.action_fps,
+            )
+        self._coalescing = self._coalescing or replace
+        return stored
 
     # --- telemetry episodes (scripts; a recorded dataset delimits its own) ------------------------
 
