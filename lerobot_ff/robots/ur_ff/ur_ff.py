@@ -430,7 +430,7 @@ class UrFf(Robot):
         loop, reference = self.loop, self.loop.reference
         spline = reference.spline
         if paused or spline.last_index < math.floor((t - spline.t0) / spline.h) - 1:
-            # The curve has come to rest at its last point: restart the knot grid there, now.
+            # A pause, or the curve has come to rest at its last point: restart the knot grid there, now.
             loop.reset_reference(t)
             self._coalescing = False
         with loop.lock:  # decide and store between two ticks: a tick may start using the newest point
