@@ -75,16 +75,21 @@ def _unwrap_against(pose: np.ndarray, previous: np.ndarray) -> np.ndarray:
     return pose
 
 
-class PositionReference:
-    """Baseline: hold the latest target pose; zero velocity and acceleration."""
+class _ReferenceBase:
+    """``last_update_time`` bookkeeping shared by the modes below."""
 
-    def __init__(self):
-        self._pose = np.zeros(6)
-        self._last_update_time: float | None = None
+    _last_update_time: float | None = None
 
     @property
     def last_update_time(self) -> float | None:
         return self._last_update_time
+
+
+class PositionReference(_ReferenceBase):
+    """Baseline: hold the latest target pose; zero velocity and acceleration."""
+
+    def __init__(self):
+        self._pose = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
         self._pose = _check_pose(pose)
@@ -99,7 +104,7 @@ class PositionReference:
         return self._pose.copy(), np.zeros(6), np.zeros(6)
 
 
-class FiniteDifferenceReference:
+class FiniteDifferenceReference(_ReferenceBase):
     """Pose targets with finite-difference velocity ``(x_k - x_{k-1}) / period_s``.
 
     ``interpolation="hold"``: ``x_d`` is the latest target. ``"linear"``: ``x_d`` moves from
@@ -117,11 +122,6 @@ class FiniteDifferenceReference:
         self._previous = np.zeros(6)
         self._target = np.zeros(6)
         self._velocity = np.zeros(6)
-        self._last_update_time: float | None = None
-
-    @property
-    def last_update_time(self) -> float | None:
-        return self._last_update_time
 
     def reset(self, pose, t: float) -> None:
         pose = _check_pose(pose)
@@ -155,7 +155,7 @@ class FiniteDifferenceReference:
         return pose, self._velocity.copy(), np.zeros(6)
 
 
-class SplineReference:
+class SplineReference(_ReferenceBase):
     """Uniform cubic B-spline streamed one control point per ``update`` (knot spacing ``period_s``).
 
     ``reset(pose, t)`` starts the knot grid at ``t`` at rest at ``pose``; the k-th ``update`` is
@@ -176,11 +176,6 @@ class SplineReference:
         self.acceleration_feedforward = bool(acceleration_feedforward)
         self.spline = StreamingBSpline(self.period_s, 6, lookahead=lookahead, max_point_step=max_point_step)
         self._last_point = np.zeros(6)
-        self._last_update_time: float | None = None
-
-    @property
-    def last_update_time(self) -> float | None:
-        return self._last_update_time
 
     def reset(self, pose, t: float) -> None:
         pose, t = _check_pose(pose), _check_time(t)
@@ -215,7 +210,7 @@ class SplineReference:
         return values[0], values[1], values[2]
 
 
-class StreamReference:
+class StreamReference(_ReferenceBase):
     """Device samples: ``x_d`` is the latest sample, ``xd_d`` its filtered finite difference.
 
     ``cutoff_hz`` sets the first-order low-pass on the velocity (None: unfiltered); it delays the
@@ -228,11 +223,6 @@ class StreamReference:
         self.max_gap_s = self.differentiator.max_gap_s
         self._pose = np.zeros(6)
         self._velocity = np.zeros(6)
-        self._last_update_time: float | None = None
-
-    @property
-    def last_update_time(self) -> float | None:
-        return self._last_update_time
 
     def reset(self, pose, t: float) -> None:
         self._pose = _check_pose(pose)
