@@ -13,6 +13,17 @@ import mujoco  # noqa: E402
 from lerobot_ff.sim import scene  # noqa: E402
 from lerobot_ff.sim.driver import MujocoDriver  # noqa: E402
 
+# The fixture's dimensions (as in the MJCF) with the hole on the base frame's z axis, m.
+HOLE_AT_ORIGIN = scene.HoleGeometry(
+    centre=(0.0, 0.0),
+    half_width=0.0205,
+    chamfer=0.001,
+    top_z=0.15,
+    bottom_z=0.13,
+    cube_half=0.02,
+    plate_half=0.065,
+)
+
 
 def advance(driver: MujocoDriver, seconds: float) -> None:
     for _ in range(round(seconds / driver.period_s)):
@@ -194,15 +205,7 @@ def test_pressing_the_held_cube_on_the_rim_registers_the_insertion_force(driver)
 
 
 def test_task_monitor_latches_success_and_keeps_the_peak():
-    hole = scene.HoleGeometry(
-        centre=(0.0, 0.0),
-        half_width=0.0205,
-        chamfer=0.001,
-        top_z=0.15,
-        bottom_z=0.13,
-        cube_half=0.02,
-        plate_half=0.065,
-    )
+    hole = HOLE_AT_ORIGIN
     monitor = scene.TaskMonitor(hole, start_t=10.0)
     monitor.update(10.5, np.array([0.3, 0.0, 0.16]), force_n=4.0)  # far away: not counted
     assert monitor.insertion_force_peak_n == 0.0
@@ -216,15 +219,7 @@ def test_task_monitor_latches_success_and_keeps_the_peak():
 
 
 def test_task_monitor_counts_trials_in_a_row_not_a_cube_lying_beside_the_fixture():
-    hole = scene.HoleGeometry(
-        centre=(0.0, 0.0),
-        half_width=0.0205,
-        chamfer=0.001,
-        top_z=0.15,
-        bottom_z=0.13,
-        cube_half=0.02,
-        plate_half=0.065,
-    )
+    hole = HOLE_AT_ORIGIN
     monitor = scene.TaskMonitor(hole, start_t=0.0)
     monitor.update(1.0, np.array([0.05, 0.0, 0.02]), force_n=0.0)  # on the table, under the plate's edge
     assert monitor.insertions == 0 and not monitor.success  # it never came through the hole
