@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-VECTOR_FIELDS: tuple[str, ...] = ("x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command")
+from lerobot_ff.contracts import TELEMETRY_VECTOR_FIELDS as VECTOR_FIELDS
 
 
 class TelemetryLog:

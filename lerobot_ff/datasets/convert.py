@@ -95,12 +95,12 @@ def convert_dataset(
     from lerobot.utils.constants import HF_LEROBOT_HOME
     from tqdm import tqdm
 
+    from lerobot_ff.contracts import POSE_KEYS, telemetry_path
     from lerobot_ff.datasets.episode_fit import fit_episode
     from lerobot_ff.datasets.errors import DatasetConversionError
     from lerobot_ff.datasets.source import load_source
-    from lerobot_ff.datasets.telemetry import load_reference_log, telemetry_path
+    from lerobot_ff.datasets.telemetry import load_reference_log
     from lerobot_ff.datasets.writer import write_converted
-    from lerobot_ff.processors.action_keys import POSE_KEYS
 
     root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id
     output_root = Path(output_root)

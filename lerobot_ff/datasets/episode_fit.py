@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.datasets.telemetry import ReferenceLog
-from lerobot_ff.processors.action_keys import POSE_KEYS
 from lerobot_ff.trajectory import UniformCubicBSpline
 from lerobot_ff.trajectory.fit import episode_knot_grid, fit_pose_trajectory, spline_action_labels
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-PROVENANCE_PATH = "meta/lerobot_ff.json"
+from lerobot_ff.contracts import PROVENANCE_PATH
 
 
 def read_provenance(root: str | Path) -> dict | None:

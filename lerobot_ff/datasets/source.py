@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
+from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.datasets.errors import DatasetConversionError
-from lerobot_ff.processors.action_keys import POSE_KEYS
 
 INFO_PATH = "meta/info.json"
 TIMESTAMP_TOLERANCE_S = 1e-4

@@ -9,13 +9,6 @@ import numpy as np
 
 from lerobot_ff.datasets.errors import DatasetConversionError
 
-TELEMETRY_DIR = "meta/ff_telemetry"
-
-
-def telemetry_path(root: Path, episode_index: int) -> Path:
-    """``<root>/meta/ff_telemetry/episode_XXXXXX.npz`` of one episode."""
-    return Path(root) / TELEMETRY_DIR / f"episode_{episode_index:06d}.npz"
-
 
 @dataclass(frozen=True)
 class ReferenceLog:

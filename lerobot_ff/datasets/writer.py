@@ -21,7 +21,7 @@ from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
 from lerobot.datasets.utils import serialize_dict
 from tqdm import tqdm
 
-from lerobot_ff.datasets.provenance import PROVENANCE_PATH
+from lerobot_ff.contracts import PROVENANCE_PATH
 from lerobot_ff.datasets.source import SourceDataset
 
 STATS_PATH = "meta/stats.json"

@@ -10,8 +10,8 @@ from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import EnvTransition, TransitionKey
 from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 
+from lerobot_ff.contracts import ACTION_KEYS, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.processors.action_io import read_columns, transform_action_features, write_columns
-from lerobot_ff.processors.action_keys import ACTION_KEYS, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.trajectory import pose_velocity
 
 

@@ -27,7 +27,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-from lerobot_ff.processors.action_keys import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 
 GYM_NAMESPACE = "lerobot_ff"
 TASK = "CubeInHole-v0"

@@ -7,7 +7,7 @@ import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from scipy.spatial.transform import Rotation
 
-from lerobot_ff.processors.action_keys import ACTION_KEYS
+from lerobot_ff.contracts import ACTION_KEYS
 
 FPS = 30
 IMAGE_SHAPE = (32, 32, 3)
@@ -124,7 +124,7 @@ def decode_labels(labels: np.ndarray, start_pose: np.ndarray, fps: float) -> tup
     from lerobot.processor import ProcessorStepRegistry
     from lerobot.processor.converters import create_transition
 
-    from lerobot_ff.processors.action_keys import POSE_KEYS, VELOCITY_KEYS
+    from lerobot_ff.contracts import POSE_KEYS, VELOCITY_KEYS
 
     step = ProcessorStepRegistry.get("ff_bspline")(fps=fps)
     observation = dict(zip(POSE_KEYS, start_pose.tolist(), strict=True))

@@ -9,10 +9,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from lerobot_ff.cli import main
+from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.datasets.errors import DatasetConversionError
-from lerobot_ff.datasets.telemetry import telemetry_path
 from tests.datasets.pose_datasets import episode_actions, tree_digest
 
 

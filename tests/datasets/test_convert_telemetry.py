@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.datasets.convert import convert_dataset
-from lerobot_ff.datasets.telemetry import telemetry_path
 from lerobot_ff.trajectory import SplineReference, unwrap_rotvec
 from tests.datasets.pose_datasets import (
     FPS,

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from lerobot_ff.processors.action_keys import ACTION_KEYS
+from lerobot_ff.contracts import ACTION_KEYS
 from tests.e2e.cli import CONFIGS, run_cli
 
 pytestmark = pytest.mark.slow

@@ -10,8 +10,8 @@ from lerobot.processor.converters import create_transition
 from scipy.spatial.transform import Rotation
 
 import lerobot_ff  # noqa: F401  (registers the steps)
+from lerobot_ff.contracts import ACCELERATION_KEYS, ACTION_KEYS, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.processors import BSplineProcessorStep
-from lerobot_ff.processors.action_keys import ACCELERATION_KEYS, ACTION_KEYS, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.trajectory import UniformCubicBSpline
 
 FPS = 30.0

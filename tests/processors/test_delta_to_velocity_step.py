@@ -10,8 +10,8 @@ from lerobot.processor.converters import create_transition
 from scipy.spatial.transform import Rotation
 
 import lerobot_ff  # noqa: F401  (registers the steps)
+from lerobot_ff.contracts import ACTION_KEYS, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.processors import DeltaToVelocityProcessorStep, chunk_velocity
-from lerobot_ff.processors.action_keys import ACTION_KEYS, POSE_KEYS, VELOCITY_KEYS
 
 FPS = 30.0
 

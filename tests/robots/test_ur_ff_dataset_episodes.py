@@ -9,7 +9,7 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
-from lerobot_ff.datasets.telemetry import telemetry_path
+from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig, dataset_hooks
 from lerobot_ff.robots.ur_ff.ur_ff import POSE_KEYS
 

@@ -17,8 +17,8 @@ from lerobot.robots.utils import make_robot_from_config
 from lerobot.utils.errors import DeviceNotConnectedError
 from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
+from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.control import ControlLoopError, DriverError, Limit
-from lerobot_ff.datasets.telemetry import telemetry_path
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff.ur_ff import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface

@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_ff.contracts import telemetry_file_name, telemetry_path
 from lerobot_ff.control import ControlLoop, TelemetryLog
 from lerobot_ff.control.telemetry import save_rows
-from lerobot_ff.datasets.telemetry import telemetry_path
 
 logger = logging.getLogger(__name__)
 
@@ -192,5 +192,5 @@ class EpisodeTelemetry:
     def _path(self, index: int, dataset) -> Path | None:
         """``<telemetry_dir>/episode_XXXXXX.npz``, else the dataset's; None with neither."""
         if self.telemetry_dir is not None:
-            return self.telemetry_dir / telemetry_path(Path(), index).name
+            return self.telemetry_dir / telemetry_file_name(index)
         return None if dataset is None else telemetry_path(Path(dataset.root), index)

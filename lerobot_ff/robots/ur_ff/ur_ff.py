@@ -48,6 +48,7 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 from lerobot.utils.errors import DeviceNotConnectedError
 
+from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.control import (
     AdmittanceController,
     ControlLoop,
@@ -57,7 +58,6 @@ from lerobot_ff.control import (
     SafetyLimits,
     WrenchConditioner,
 )
-from lerobot_ff.processors.action_keys import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 

@@ -29,7 +29,7 @@ import numpy as np
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
-from lerobot_ff.processors.action_keys import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.teleoperators.ff_scripted.config_ff_scripted import FfScriptedConfig
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator
 from lerobot_ff.teleoperators.ff_scripted.planner import Perception, Skill

@@ -28,7 +28,7 @@ from lerobot.motors import Motor, MotorCalibration, MotorNormMode
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
-from lerobot_ff.processors.action_keys import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.teleoperators.omy_l100.config_omy_l100 import OmyL100Config
 from lerobot_ff.teleoperators.omy_l100.kinematics import gravity_torques, handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import (

@@ -14,7 +14,7 @@ import sys
 import numpy as np
 import pytest
 
-from lerobot_ff.processors.action_keys import ACTION_KEYS, POSE_KEYS
+from lerobot_ff.contracts import ACTION_KEYS, POSE_KEYS
 from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100 import omy_l100 as omy_module
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_ff.processors.action_keys import POSE_KEYS
+from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.teleoperators.omy_l100 import OmyL100, attach_connected_leaders
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot
