@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import os
 import sys
 import time
@@ -64,7 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         default=1,
-        help="processes running the experiment episodes (default 1; more help only on idle cores)",
+        help="run the experiments as a Hydra multirun on N joblib processes, its shards merged as "
+        "`lerobot-ff report` merges them (default 1: in this process; needs the launchers extra)",
     )
     parser.add_argument("--quick", action="store_true", help="a tiny run (for tests and smoke runs)")
 
@@ -74,6 +76,11 @@ def run(args: argparse.Namespace) -> int:
     seeds = size.seeds if args.seeds is None else args.seeds
     if seeds < 1 or args.workers < 1:
         print(f"lerobot-ff demo: --seeds and --workers must be >= 1, got {seeds} and {args.workers}")
+        return 2
+    if args.workers > 1 and importlib.util.find_spec("hydra_plugins.hydra_joblib_launcher") is None:
+        print(
+            "lerobot-ff demo: --workers needs hydra-joblib-launcher: pip install 'lerobot_robot_ff[launchers]'"
+        )
         return 2
     output_dir = args.output_dir or Path("outputs/demo") / datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     if output_dir.exists() and any(output_dir.iterdir()):
@@ -103,10 +110,9 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
         stiffness_n_per_m=[STIFFNESS_N_PER_M],
         mass_kg=MASS_KG,
         seeds=seeds,
-        workers=workers,
         output_dir=str(output_dir / "experiments"),
     )
-    document, files = run_sweep(sweep)
+    document, files = run_sweep(sweep) if workers == 1 else run_sweep_on_joblib(sweep, workers)
     print(format_table(document["summary"]))
 
     dataset_root = output_dir / "dataset"
@@ -134,6 +140,35 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
         "telemetry": dataset_root / "meta" / "ff_telemetry",
         "dataset_bspline": converted_root,
     }
+
+
+def run_sweep_on_joblib(sweep, workers: int) -> tuple[dict, dict[str, Path]]:
+    """``sweep`` as the Hydra app's multirun on the joblib launcher, ``workers`` jobs at a time (a
+    shard per controller and block of seeds, at least ``workers`` shards), merged by ``report``."""
+    import math
+    import subprocess
+
+    from lerobot_ff.experiments.report import report
+
+    blocks = math.ceil(workers / len(sweep.controllers))
+    command = [
+        sys.executable,
+        "-m",
+        "lerobot_ff.experiments.sweep",
+        "--multirun",
+        "hydra/launcher=joblib",
+        f"hydra.launcher.n_jobs={workers}",
+        f"hydra.sweep.dir={sweep.output_dir}",
+        f"name={sweep.name}",
+        f"rates_hz={sweep.rates_hz}",
+        f"stiffness_n_per_m={sweep.stiffness_n_per_m}",
+        f"mass_kg={sweep.mass_kg}",
+        f"seeds={sweep.seeds}",
+        f"seeds_per_shard={math.ceil(sweep.seeds / blocks)}",
+    ]
+    subprocess.run(command, check=True)
+    document, files = report(Path(sweep.output_dir))
+    return document, files
 
 
 def record_dataset(root: Path, size: DemoSize, log: Path):

@@ -1,41 +1,93 @@
-"""``lerobot-ff report RESULTS.json``: the table and plots of a saved experiment results file.
+"""``lerobot-ff report PATH``: the table and plots of a saved experiment.
 
-The statistics are recomputed from the file's episodes (so a file edited or merged by hand is
-reported consistently); plots go next to the file unless ``--output-dir`` says otherwise.
+``PATH`` is a results file, or a directory: the shards below a Hydra multirun directory (one
+``results.json`` per job) are merged (:func:`lerobot_ff.experiments.results.merge_results`) into
+``PATH/results.json``, and their Rerun files into ``PATH/tracking.rrd`` (``rerun rrd merge``). The
+statistics are always recomputed from the episodes (so a file edited or merged by hand is reported
+consistently); plots go next to the results unless ``--output-dir`` says otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("results", type=Path, help="results JSON written by a sweep or the demo")
+    parser.add_argument(
+        "results",
+        type=Path,
+        help="results JSON written by a sweep or the demo, or a multirun directory of shards to merge",
+    )
     parser.add_argument(
         "--output-dir",
         type=Path,
         default=None,
-        help="where to write the PNG plots (default: the file's folder)",
+        help="where to write the PNG plots (default: the results' folder)",
     )
     parser.add_argument("--no-plots", action="store_true", help="print the table only")
+    parser.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="merge the shards that are there even if some of the experiment's episodes are missing",
+    )
+
+
+def report(
+    path: Path, output_dir: Path | None = None, plots: bool = True, allow_incomplete: bool = False
+) -> tuple[dict, dict[str, Path]]:
+    """Load (or merge and write) the results at ``path`` and draw their plots; returns the document
+    and the files written by name (``results`` and ``rerun`` when merged, one per plot)."""
+    from lerobot_ff.experiments.plots import plot_all
+    from lerobot_ff.experiments.results import RESULTS_FILE, load_results, write_results
+    from lerobot_ff.experiments.sweep import RERUN_FILE
+
+    document, sources = load_results(path, allow_incomplete=allow_incomplete)
+    if not document["episodes"]:
+        raise ValueError(f"{path} holds no episodes")
+    folder = path if path.is_dir() else path.parent
+    files: dict[str, Path] = {}
+    if len(sources) > 1 or sources[0].parent != folder:
+        files["results"] = write_results(document, folder / RESULTS_FILE)
+        recordings = [shard.parent / RERUN_FILE for shard in sources if (shard.parent / RERUN_FILE).exists()]
+        if recordings:
+            files["rerun"] = merge_recordings(recordings, folder / RERUN_FILE)
+    if plots:
+        files.update({plot.stem: plot for plot in plot_all(document, output_dir or folder)})
+    return document, files
+
+
+def merge_recordings(paths: list[Path], output: Path) -> Path:
+    """One ``.rrd`` file of the recordings ``paths``, by Rerun's own ``rerun rrd merge``."""
+    done = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "merge", "-o", str(output), *map(str, paths)],
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        raise ValueError(f"rerun rrd merge of {len(paths)} files failed: {done.stderr[-2000:]}")
+    return output
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_ff.experiments.plots import plot_all
-    from lerobot_ff.experiments.results import read_results
-    from lerobot_ff.experiments.stats import format_table, summarise
+    from lerobot_ff.experiments.stats import format_table
 
     try:
-        document = read_results(args.results)
+        document, files = report(args.results, args.output_dir, not args.no_plots, args.allow_incomplete)
     except ValueError as error:
         print(f"lerobot-ff report: {error}")
         return 2
-    if not document["episodes"]:
-        print(f"lerobot-ff report: {args.results} holds no episodes")
-        return 2
-    print(format_table(summarise(document["episodes"])))
-    if not args.no_plots:
-        for path in plot_all(document, args.output_dir or args.results.parent):
-            print(f"wrote {path}")
+    if "results" in files:
+        shards = document["run"]["shards"]
+        missing = document["run"]["episodes_missing"]
+        note = f", {missing} of the experiment's episodes missing" if missing else ""
+        print(
+            f"merged {len(shards)} shards ({len(document['episodes'])} episodes{note}) into {files['results']}"
+        )
+    print(format_table(document["summary"]))
+    for kind, path in files.items():
+        if kind != "results":
+            print(f"wrote {path}" + (f"  (open with: rerun {path})" if kind == "rerun" else ""))
     return 0

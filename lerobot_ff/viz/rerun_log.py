@@ -1,17 +1,26 @@
-"""Rerun recordings of reference vs measured trajectories, written headless to an ``.rrd`` file.
+"""Rerun recordings of control-rate telemetry, written headless to ``.rrd`` files; rerun loads on use.
 
-Input is the control-rate telemetry of one or more runs (the arrays of the telemetry log,
-docs/ARCHITECTURE.md: ``t`` (N,) s, ``x_d`` and ``x`` (N, 6) poses, optionally ``wrench`` (N, 6)).
-Each run ``name`` gets, on the ``time`` timeline (s since the run's start):
+Input is the telemetry of one or more runs (the arrays of the telemetry log,
+docs/ARCHITECTURE.md: ``t`` (N,) s, ``x_d`` and ``x`` (N, 6) poses, optionally ``wrench`` and the
+rest). :func:`log_telemetry` logs one run under ``prefix``, on the ``time`` timeline (s since the
+run's start) and, with ``tick_timeline``, on a control-tick sequence:
 
-- ``name/position/{x,y,z}/reference`` and ``.../measured``: TCP coordinates (m), as time series;
-- ``name/tracking_error_mm``: ``|x_d - x|`` of the TCP position (mm);
-- ``name/force_n``: ``|F|`` of the external wrench (N), when the run has one;
-- ``name/phase``: text entries at the operator's phase changes, when given;
-- ``world/name/reference_path`` and ``world/name/measured_path``: the whole 3-D paths (static line
-  strips) and ``world/name/tcp``: the measured TCP as a moving point (``POINT_RATE_HZ``).
+- ``prefix/position/{x,y,z}/reference`` and ``.../measured``: TCP coordinates (m);
+- ``prefix/tracking_error_mm``: ``|x_d - x|`` of the TCP position (mm);
+- ``prefix/force_n``: ``|F|`` of the external wrench (N), when the run has one;
 
-Open the file with ``rerun FILE.rrd``.
+and with ``full=True`` also ``prefix/rotation/{rx,ry,rz}/{reference,measured}`` (rad, rotation
+vector), ``prefix/velocity/{vx,vy,vz,wx,wy,wz}/{reference,measured}`` (m/s, rad/s),
+``prefix/wrench/{fx,fy,fz,tx,ty,tz}`` (N, N m), ``prefix/command/{vx,..,wz}`` (the twist sent
+to the driver), ``prefix/gripper/reference`` and ``prefix/limits``: a text event (warning) on each
+tick where a safety limit starts acting, naming it (``lerobot_ff.control.safety.Limit``).
+
+:func:`log_tracking` writes a file of several runs (the sweeps' ``tracking.rrd``): each run's
+:func:`log_telemetry`, ``name/phase`` text entries at the operator's phase changes, and
+``world/name/reference_path`` and ``world/name/measured_path`` (static 3-D line strips) and
+``world/name/tcp`` (the measured TCP as a moving point, ``POINT_RATE_HZ``).
+
+Open a file with ``rerun FILE.rrd``.
 """
 
 from __future__ import annotations
@@ -25,6 +34,12 @@ APPLICATION_ID = "lerobot_ff"
 POINT_RATE_HZ = 50.0
 PATH_RATE_HZ = 100.0
 REQUIRED = ("t", "x_d", "x")
+TIMELINE = "time"
+TICK_TIMELINE = "tick"
+POSITION_AXES = ("x", "y", "z")
+ROTATION_AXES = ("rx", "ry", "rz")
+TWIST_AXES = ("vx", "vy", "vz", "wx", "wy", "wz")
+WRENCH_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
 def _check_run(name: str, run: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -41,7 +56,10 @@ def _check_run(name: str, run: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np
         )
     if x_d.shape[1] < 3 or x.shape[1] < 3:
         raise ValueError(f"run {name!r}: x_d and x need at least 3 columns (position, m)")
-    return t, x_d[:, :3], x[:, :3]
+    for key, value in run.items():
+        if key not in REQUIRED and np.ndim(value) >= 1 and len(value) != len(t):
+            raise ValueError(f"run {name!r}: {key} has {len(value)} samples, t has {len(t)}")
+    return t, x_d, x
 
 
 def _every(t: np.ndarray, rate_hz: float) -> slice:
@@ -49,61 +67,126 @@ def _every(t: np.ndarray, rate_hz: float) -> slice:
     return slice(None, None, max(1, round(1.0 / (rate_hz * period))))
 
 
+def send_scalars(rec, entity: str, indexes: list, values: np.ndarray) -> None:
+    """One scalar time series ``values`` (N,) at ``indexes`` (Rerun time columns of N rows)."""
+    import rerun as rr
+
+    rec.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
+
+
+def time_columns(t: np.ndarray, sequence: str | None = None) -> list:
+    """Rerun index columns: ``TIMELINE`` at ``t`` (s) and, if named, a 0.. sequence timeline."""
+    import rerun as rr
+
+    columns = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))]
+    if sequence is not None:
+        columns.append(rr.TimeColumn(sequence, sequence=np.arange(len(t))))
+    return columns
+
+
+def limit_events(flags: np.ndarray) -> list[tuple[int, str]]:
+    """``(tick, "WORKSPACE, SPEED")`` for each tick where a limit starts acting (its bit turns on)."""
+    from lerobot_ff.control.safety import Limit
+
+    flags = np.asarray(flags, dtype=np.int64)
+    rising = flags & ~np.concatenate([[0], flags[:-1]])
+    return [
+        (int(tick), ", ".join(limit.name for limit in Limit if rising[tick] & limit))
+        for tick in np.flatnonzero(rising)
+    ]
+
+
+def log_telemetry(
+    rec, prefix: str, run: Mapping[str, np.ndarray], full: bool = False, tick_timeline: bool = False
+) -> None:
+    """Log one run's telemetry under ``prefix`` (the module doc's entities) to the stream ``rec``."""
+    import rerun as rr
+
+    t, x_d, x = _check_run(prefix, run)
+    index = time_columns(t, TICK_TIMELINE if tick_timeline else None)
+    pairs = [("position", POSITION_AXES, slice(0, 3), x_d, x)]
+    if full and x_d.shape[1] == 6 and x.shape[1] == 6:
+        pairs.append(("rotation", ROTATION_AXES, slice(3, 6), x_d, x))
+    if full and "xd_d" in run and "xd" in run:
+        pairs.append(("velocity", TWIST_AXES, slice(0, 6), np.asarray(run["xd_d"]), np.asarray(run["xd"])))
+    for quantity, axes, columns, reference, measured in pairs:
+        for axis, column in zip(axes, range(columns.start, columns.stop), strict=True):
+            send_scalars(rec, f"{prefix}/{quantity}/{axis}/reference", index, reference[:, column])
+            send_scalars(rec, f"{prefix}/{quantity}/{axis}/measured", index, measured[:, column])
+    send_scalars(
+        rec, f"{prefix}/tracking_error_mm", index, np.linalg.norm(x_d[:, :3] - x[:, :3], axis=1) * 1e3
+    )
+    if "wrench" in run:
+        wrench = np.asarray(run["wrench"], dtype=float)
+        send_scalars(rec, f"{prefix}/force_n", index, np.linalg.norm(wrench[:, :3], axis=1))
+        if full:
+            for axis, column in zip(WRENCH_AXES, wrench.T, strict=True):
+                send_scalars(rec, f"{prefix}/wrench/{axis}", index, column)
+    if not full:
+        return
+    if "command" in run:
+        for axis, column in zip(TWIST_AXES, np.asarray(run["command"], dtype=float).T, strict=True):
+            send_scalars(rec, f"{prefix}/command/{axis}", index, column)
+    if "gripper_d" in run:
+        send_scalars(rec, f"{prefix}/gripper/reference", index, run["gripper_d"])
+    for tick, names in limit_events(run["limit_flags"]) if "limit_flags" in run else ():
+        rec.set_time(TIMELINE, duration=float(t[tick]))
+        if tick_timeline:
+            rec.set_time(TICK_TIMELINE, sequence=tick)
+        rec.log(f"{prefix}/limits", rr.TextLog(f"limit acting: {names}", level=rr.TextLogLevel.WARN))
+
+
+def open_recording(path: str | Path, application_id: str = APPLICATION_ID, recording_id: str | None = None):
+    """A recording stream saving to the file ``path`` (folders made)."""
+    import rerun as rr
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(application_id, recording_id=recording_id)
+    rec.save(path)
+    return rec
+
+
 def log_tracking(
     path: str | Path,
     runs: Mapping[str, Mapping[str, np.ndarray]],
     phases: Mapping[str, Sequence[tuple[float, str]]] | None = None,
     application_id: str = APPLICATION_ID,
+    recording_id: str | None = None,
 ) -> Path:
     """Write the runs' reference vs measured trajectories to the Rerun file ``path`` (see the module
-    doc); ``phases``: per run, (time s, phase name) entries. Returns ``path``."""
+    doc); ``phases``: per run, (time s, phase name) entries; runs logged with the same
+    ``recording_id`` into several files open as one recording. Returns ``path``."""
     import rerun as rr
 
     checked = {name: _check_run(name, run) for name, run in runs.items()}  # all validated before writing
     if not checked:
         raise ValueError("no runs to log")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream(application_id)
-    rec.save(path)
+    rec = open_recording(path, application_id, recording_id)
     try:
         for name, (t, x_d, x) in checked.items():
-            time = [rr.TimeColumn("time", duration=t)]
-            for axis, label in enumerate("xyz"):
-                for kind, values in (("reference", x_d), ("measured", x)):
-                    rec.send_columns(
-                        f"{name}/position/{label}/{kind}",
-                        indexes=time,
-                        columns=rr.Scalars.columns(scalars=values[:, axis]),
-                    )
-            error_mm = np.linalg.norm(x_d - x, axis=1) * 1e3
-            rec.send_columns(
-                f"{name}/tracking_error_mm", indexes=time, columns=rr.Scalars.columns(scalars=error_mm)
-            )
-            if "wrench" in runs[name]:
-                force = np.linalg.norm(np.asarray(runs[name]["wrench"], dtype=float)[:, :3], axis=1)
-                rec.send_columns(f"{name}/force_n", indexes=time, columns=rr.Scalars.columns(scalars=force))
+            log_telemetry(rec, name, runs[name])
             for t_phase, phase in (phases or {}).get(name, ()):
-                rec.set_time("time", duration=float(t_phase))
+                rec.set_time(TIMELINE, duration=float(t_phase))
                 rec.log(f"{name}/phase", rr.TextLog(phase))
             strip = _every(t, PATH_RATE_HZ)
             rec.log(
                 f"world/{name}/reference_path",
-                rr.LineStrips3D([x_d[strip]], colors=[(40, 40, 40)]),
+                rr.LineStrips3D([x_d[strip, :3]], colors=[(40, 40, 40)]),
                 static=True,
             )
             rec.log(
                 f"world/{name}/measured_path",
-                rr.LineStrips3D([x[strip]], colors=[(30, 120, 220)]),
+                rr.LineStrips3D([x[strip, :3]], colors=[(30, 120, 220)]),
                 static=True,
             )
             points = _every(t, POINT_RATE_HZ)
             rec.send_columns(
                 f"world/{name}/tcp",
-                indexes=[rr.TimeColumn("time", duration=t[points])],
-                columns=rr.Points3D.columns(positions=x[points]),
+                indexes=[rr.TimeColumn(TIMELINE, duration=t[points])],
+                columns=rr.Points3D.columns(positions=x[points, :3]),
             )
         rec.flush()
     finally:
         rec.disconnect()
-    return path
+    return Path(path)

@@ -127,3 +127,71 @@ def test_report_command_prints_the_table_and_writes_plots(tmp_path, records, cap
     assert (tmp_path / "plots" / "cumulative_success.png").exists()
     assert cli_main(["report", str(tmp_path / "nope.json")]) == 2
     assert "no results file" in capsys.readouterr().out
+
+
+def shard(records: list[dict], indices: list[int], total: int, selection: dict) -> dict:
+    """A results document holding ``records`` at ``indices`` of an experiment of ``total`` episodes."""
+    from lerobot_ff.experiments.results import results_document
+
+    episodes = [{"index": index, **r} for index, r in zip(indices, records, strict=True)]
+    return results_document(
+        "t",
+        {"seeds": 5},
+        episodes,
+        summarise(episodes),
+        shard={"selection": selection, "episodes_total": total},
+    )
+
+
+def test_merge_orders_episodes_by_index_and_recomputes_the_summary(records):
+    from lerobot_ff.experiments.results import merge_results
+
+    base, fd = records[:5], records[5:]
+    # Shards in any order, each with its own partial summary; the merge is the whole experiment's.
+    merged = merge_results(
+        [shard(fd, [1, 3, 5, 7, 9], 10, {"c": "fd"}), shard(base, [0, 2, 4, 6, 8], 10, {"c": "base"})]
+    )
+    assert [e["index"] for e in merged["episodes"]] == list(range(10))
+    assert [e["controller"] for e in merged["episodes"][:2]] == ["position", "finite_difference"]
+    assert merged["summary"] == summarise(records)
+    assert merged["shard"] is None and merged["run"]["episodes_missing"] == 0
+    assert [s["selection"] for s in merged["run"]["shards"]] == [{"c": "fd"}, {"c": "base"}]
+
+
+def test_merge_refuses_shards_of_other_experiments_repeated_or_missing_episodes(records):
+    from lerobot_ff.experiments.results import merge_results
+
+    a, b = shard(records[:5], [0, 1, 2, 3, 4], 10, {}), shard(records[5:], [5, 6, 7, 8, 9], 10, {})
+    other = {**b, "settings": {"seeds": 6}}
+    with pytest.raises(ValueError, match="settings differ in \\['seeds'\\]"):
+        merge_results([a, other], sources=["0/results.json", "1/results.json"])
+    with pytest.raises(ValueError, match="experiment 'u'"):
+        merge_results([a, {**b, "experiment": "u"}])
+    with pytest.raises(ValueError, match="episode 4 is in both shard 0 and shard 1"):
+        merge_results([a, shard(records[5:], [4, 6, 7, 8, 9], 10, {})])
+    with pytest.raises(ValueError, match="1 of the experiment's 10 episodes are in no shard \\(indices 5\\)"):
+        merge_results([a, shard(records[6:], [6, 7, 8, 9], 10, {})])
+    with pytest.raises(ValueError, match="5 of the experiment's 10 .*\\(indices 0-4\\)"):
+        merge_results([b])
+    partial = merge_results([b], allow_incomplete=True)
+    assert partial["run"]["episodes_missing"] == 5 and len(partial["episodes"]) == 5
+    with pytest.raises(ValueError, match="no results"):
+        merge_results([])
+
+
+def test_report_merges_the_shards_of_a_multirun_directory(tmp_path, records, capsys):
+    sweep = tmp_path / "multirun"
+    write_results(
+        shard(records[:5], [0, 2, 4, 6, 8], 10, {"controller": "position"}), sweep / "0" / "results.json"
+    )
+    write_results(shard(records[5:], [1, 3, 5, 7, 9], 10, {"controller": "fd"}), sweep / "1" / "results.json")
+    assert cli_main(["report", str(sweep), "--no-plots"]) == 0
+    assert "merged 2 shards (10 episodes) into" in capsys.readouterr().out
+    merged = read_results(sweep / "results.json")
+    assert merged["summary"] == summarise(records) and len(merged["episodes"]) == 10
+    assert cli_main(["report", str(sweep), "--no-plots"]) == 0  # again: the merged file is not a shard
+    (sweep / "1" / "results.json").unlink()
+    assert cli_main(["report", str(sweep), "--no-plots"]) == 2
+    assert "5 of the experiment's 10 episodes are in no shard" in capsys.readouterr().out
+    assert cli_main(["report", str(sweep), "--no-plots", "--allow-incomplete"]) == 0
+    assert "5 of the experiment's episodes missing" in capsys.readouterr().out
