@@ -25,7 +25,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     ),
     "report": (
         "lerobot_ff.experiments.report",
-        "Print the table and write the plots of an experiment results JSON.",
+        "Print the table and write the plots of an experiment's results (a file, or a multirun's shards merged).",
+    ),
+    "view": (
+        "lerobot_ff.view",
+        "Open a recorded episode in Rerun: its frames and its 500 Hz telemetry (--save FILE.rrd headless).",
     ),
 }
 

@@ -24,6 +24,14 @@ COLOURS = {
     "spline_velocity": "tab:orange",
     "spline_acceleration": "tab:green",
 }
+PANEL_WIDTH_IN = 4.2
+MIN_FIGURE_WIDTH_IN = 6.4  # one panel: room for the title and a two-column legend
+LINESTYLES = {  # curves that coincide (the two spline modes often do) stay distinguishable
+    "position": "-",
+    "finite_difference": "-",
+    "spline_velocity": "--",
+    "spline_acceleration": ":",
+}
 
 
 def _pyplot():
@@ -44,10 +52,16 @@ def _title(condition: tuple) -> str:
     return f"{rate:g} Hz, K = {stiffness:g} N/m, M = {mass:g} kg"
 
 
-def _panels(plt, count: int, width: float = 4.2, height: float = 3.4):
+def _panels(
+    plt, count: int, width: float = 4.2, height: float = 3.4, sharey: bool = False, extra: float = 0.0
+):
+    """A grid of ``count`` panels (at most 4 a row), ``extra`` inches added below them."""
     columns = min(count, 4)
     rows = -(-count // columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(width * columns, height * rows), squeeze=False)
+    figure_width = max(width * columns, MIN_FIGURE_WIDTH_IN)
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(figure_width, height * rows + extra), squeeze=False, sharey=sharey
+    )
     for ax in axes.flat[count:]:
         ax.set_visible(False)
     return fig, list(axes.flat)
@@ -65,37 +79,53 @@ def _by_condition(records: list[dict]) -> dict[tuple, dict[str, list[dict]]]:
 
 
 def plot_completion_times(records: list[dict], path: str | Path) -> Path:
-    """Box plot and points of the successful episodes' completion times (s) per controller."""
+    """Box plot and points of the successful episodes' completion times (s) per controller, on one
+    time axis for every condition; under each controller, how many of its episodes succeeded."""
     plt = _pyplot()
     conditions = _by_condition(records)
-    fig, axes = _panels(plt, len(conditions))
+    fig, axes = _panels(plt, len(conditions), sharey=True)
     rng = np.random.default_rng(0)  # jitter of the points only
     for ax, (condition, by_controller) in zip(axes, conditions.items(), strict=False):
         names = list(by_controller)
         times = [[r["completion_time_s"] for r in by_controller[n] if r["success"]] for n in names]
-        ax.boxplot([t if t else [np.nan] for t in times], widths=0.5, showfliers=False)
+        ax.boxplot(
+            [t if t else [np.nan] for t in times],
+            widths=0.5,
+            showfliers=False,
+            medianprops={"color": "black", "linewidth": 1.5},
+        )
         for i, (name, values) in enumerate(zip(names, times, strict=True), start=1):
             ax.scatter(
                 i + rng.uniform(-0.15, 0.15, len(values)),
                 values,
-                s=10,
+                s=12,
                 color=COLOURS[name],
-                alpha=0.7,
+                alpha=0.8,
                 zorder=3,
             )
-        ax.set_xticks(range(1, len(names) + 1), [n.replace("_", "\n") for n in names], fontsize=8)
-        ax.set_ylabel("completion time (s)")
+        labels = [
+            f"{n.replace('_', chr(10))}\n{len(t)}/{len(by_controller[n])} ok"
+            for n, t in zip(names, times, strict=True)
+        ]
+        ax.set_xticks(range(1, len(names) + 1), labels, fontsize=8)
         ax.set_title(_title(condition), fontsize=9)
         ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("completion time (s)")
     fig.suptitle("Completion time of successful episodes")
     return _save(plt, fig, path)
 
 
 def plot_cumulative_success(records: list[dict], path: str | Path) -> Path:
-    """Fraction of all episodes (failures included) succeeded by time t (s), per controller."""
+    """Fraction of all episodes (failures included) succeeded by time t (s), per controller; the
+    legend sits below the panels, where it covers no curve."""
     plt = _pyplot()
     conditions = _by_condition(records)
-    fig, axes = _panels(plt, len(conditions))
+    order = [name for name in CONTROLLERS if any(name in by for by in conditions.values())]
+    width = max(PANEL_WIDTH_IN * min(len(conditions), 4), MIN_FIGURE_WIDTH_IN)
+    legend_columns = min(len(order), 4 if width >= 8.0 else 2)  # in one row, or two
+    legend_height = 0.25 + 0.2 * -(-len(order) // legend_columns)  # in
+    fig, axes = _panels(plt, len(conditions), sharey=True, extra=legend_height)
+    shown: dict[str, object] = {}
     for ax, (condition, by_controller) in zip(axes, conditions.items(), strict=False):
         horizon = max(
             float(r.get("timeout_s") or r["completion_time_s"] or 0.0)
@@ -104,27 +134,41 @@ def plot_cumulative_success(records: list[dict], path: str | Path) -> Path:
         for name, members in by_controller.items():
             times = np.sort([r["completion_time_s"] for r in members if r["success"]])
             steps = np.arange(1, len(times) + 1) / len(members)
-            ax.step(
+            (line,) = ax.step(
                 np.concatenate([[0.0], times, [horizon]]),
                 np.concatenate([[0.0], steps, [steps[-1] if len(steps) else 0.0]]),
                 where="post",
                 color=COLOURS[name],
-                label=CONTROLLERS[name].label,
+                linestyle=LINESTYLES[name],
+                linewidth=1.8,
             )
+            shown.setdefault(name, line)
         ax.set_xlim(0.0, horizon)
+        ax.xaxis.set_major_locator(plt.MaxNLocator(5))  # labels of neighbouring panels stay apart
         ax.set_ylim(0.0, 1.02)
         ax.set_xlabel("time (s)")
-        ax.set_ylabel("cumulative success rate")
         ax.set_title(_title(condition), fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, loc="upper left")
+    axes[0].set_ylabel("fraction of all episodes succeeded")
+    fig.legend(
+        [shown[name] for name in order],
+        [CONTROLLERS[name].label for name in order],
+        loc="lower center",
+        ncol=legend_columns,
+        fontsize=8,
+        frameon=False,
+    )
     fig.suptitle("Cumulative success over time")
-    return _save(plt, fig, path)
+    return _save(plt, fig, path, bottom=legend_height / fig.get_figheight())
 
 
-def plot_tracking_traces(traces: list[dict], path: str | Path, condition: tuple | None = None) -> Path:
+def plot_tracking_traces(
+    traces: list[dict], path: str | Path, condition: tuple | None = None, episodes: list[dict] | None = None
+) -> Path:
     """Per controller (one trace each, of ``condition``, default the first trace's): the reference
-    and measured TCP coordinate that moves most during the transfer, and |x_d - x| (mm)."""
+    and measured TCP coordinate that moves most during the transfer, and |x_d - x| (mm). With the
+    ``episodes`` records (matched by ``index``) each row says how its episode ended and its
+    transfer RMS error."""
     if not traces:
         raise ValueError("no traces to plot: run at least one episode with keep_telemetry=True")
     condition = condition or _condition(traces[0])
@@ -134,6 +178,7 @@ def plot_tracking_traces(traces: list[dict], path: str | Path, condition: tuple 
             chosen.setdefault(tr["controller"], tr)
     if not chosen:
         raise ValueError(f"no trace of condition {condition} (rate_hz, stiffness_n_per_m, mass_kg)")
+    by_index = {record.get("index"): record for record in episodes or []}
     plt = _pyplot()
     fig, axes = plt.subplots(len(chosen), 2, figsize=(11, 2.4 * len(chosen)), squeeze=False, sharex=True)
     order = list(CONTROLLERS)
@@ -143,7 +188,7 @@ def plot_tracking_traces(traces: list[dict], path: str | Path, condition: tuple 
         axis = _moving_axis(t, x_d, tr["transfer"])
         left, right = axes[row]
         left.plot(t, x_d[:, axis], color="k", lw=1.0, label="reference x_d")
-        left.plot(t, x[:, axis], color=COLOURS[name], lw=1.2, label="measured x")
+        left.plot(t, x[:, axis], color=COLOURS[name], lw=1.4, label="measured x")
         right.plot(t, np.linalg.norm(x_d - x, axis=1) * 1e3, color=COLOURS[name], lw=1.0)
         for ax in (left, right):
             for start, end in tr["transfer"]:
@@ -152,11 +197,23 @@ def plot_tracking_traces(traces: list[dict], path: str | Path, condition: tuple 
         left.set_ylabel(f"{'xyz'[axis]} (m)")
         left.set_title(f"{CONTROLLERS[name].label} (seed {tr['seed']})", fontsize=9, loc="left")
         right.set_ylabel("|x_d - x| (mm)")
-        left.legend(fontsize=7, loc="best")
+        if (record := by_index.get(tr.get("index"))) is not None:
+            right.set_title(_outcome(record), fontsize=9, loc="left")
+    axes[0][0].legend(fontsize=7, loc="best")
     for ax in axes[-1]:
         ax.set_xlabel("time (s); transfer phase shaded")
     fig.suptitle(f"Tracking, {_title(condition)}")
     return _save(plt, fig, path)
+
+
+def _outcome(record: dict) -> str:
+    ended = (
+        f"done in {record['completion_time_s']:.2f} s"
+        if record["success"]
+        else f"FAILED (no success in {record.get('timeout_s', record['sim_time_s']):g} s)"
+    )
+    rms = record["transfer_rms_error_m"]
+    return ended + ("" if rms is None else f"; transfer RMS {rms * 1e3:.2f} mm")
 
 
 def _moving_axis(t: np.ndarray, x_d: np.ndarray, transfer: list) -> int:
@@ -168,10 +225,11 @@ def _moving_axis(t: np.ndarray, x_d: np.ndarray, transfer: list) -> int:
     return int(np.argmax(np.ptp(window, axis=0)))
 
 
-def _save(plt, fig, path: str | Path) -> Path:
+def _save(plt, fig, path: str | Path, bottom: float = 0.0) -> Path:
+    """Write ``fig`` as a PNG at ``DPI``; ``bottom``: fraction of the height kept free (a legend)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -192,5 +250,9 @@ def plot_all(document: dict, output_dir: str | Path) -> list[Path]:
             if len(conditions) == 1
             else f"tracking_traces_{rate:g}hz_k{stiffness:g}_m{mass:g}"
         )
-        paths.append(plot_tracking_traces(document["traces"], output_dir / f"{name}.png", condition))
+        paths.append(
+            plot_tracking_traces(
+                document["traces"], output_dir / f"{name}.png", condition, document["episodes"]
+            )
+        )
     return paths

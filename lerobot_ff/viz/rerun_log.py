@@ -13,7 +13,7 @@ and with ``full=True`` also ``prefix/rotation/{rx,ry,rz}/{reference,measured}`` 
 vector), ``prefix/velocity/{vx,vy,vz,wx,wy,wz}/{reference,measured}`` (m/s, rad/s),
 ``prefix/wrench/{fx,fy,fz,tx,ty,tz}`` (N, N m), ``prefix/command/{vx,..,wz}`` (the twist sent
 to the driver), ``prefix/gripper/reference`` and ``prefix/limits``: a text event (warning) on each
-tick where a safety limit starts acting, naming it (``lerobot_ff.control.safety.Limit``).
+tick where a safety limit starts acting, naming it (given the names of ``limit_flags``' bits).
 
 :func:`log_tracking` writes a file of several runs (the sweeps' ``tracking.rrd``): each run's
 :func:`log_telemetry`, ``name/phase`` text entries at the operator's phase changes, and
@@ -67,10 +67,13 @@ def _every(t: np.ndarray, rate_hz: float) -> slice:
     return slice(None, None, max(1, round(1.0 / (rate_hz * period))))
 
 
-def send_scalars(rec, entity: str, indexes: list, values: np.ndarray) -> None:
-    """One scalar time series ``values`` (N,) at ``indexes`` (Rerun time columns of N rows)."""
+def send_scalars(rec, entity: str, indexes: list, values: np.ndarray, name: str | None = None) -> None:
+    """One scalar time series ``values`` (N,) at ``indexes`` (Rerun time columns of N rows), called
+    ``name`` in plot legends."""
     import rerun as rr
 
+    if name is not None:
+        rec.log(entity, rr.SeriesLines(names=[name]), static=True)
     rec.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
 
 
@@ -84,56 +87,65 @@ def time_columns(t: np.ndarray, sequence: str | None = None) -> list:
     return columns
 
 
-def limit_events(flags: np.ndarray) -> list[tuple[int, str]]:
-    """``(tick, "WORKSPACE, SPEED")`` for each tick where a limit starts acting (its bit turns on)."""
-    from lerobot_ff.control.safety import Limit
-
+def limit_events(flags: np.ndarray, limit_names: Mapping[int, str]) -> list[tuple[int, str]]:
+    """``(tick, "WORKSPACE, SPEED")`` for each tick where a limit starts acting (its bit turns on);
+    ``limit_names``: bit -> name (``lerobot_ff.control.safety.Limit``'s)."""
     flags = np.asarray(flags, dtype=np.int64)
     rising = flags & ~np.concatenate([[0], flags[:-1]])
     return [
-        (int(tick), ", ".join(limit.name for limit in Limit if rising[tick] & limit))
+        (int(tick), ", ".join(name for bit, name in sorted(limit_names.items()) if rising[tick] & bit))
         for tick in np.flatnonzero(rising)
     ]
 
 
 def log_telemetry(
-    rec, prefix: str, run: Mapping[str, np.ndarray], full: bool = False, tick_timeline: bool = False
+    rec,
+    prefix: str,
+    run: Mapping[str, np.ndarray],
+    full: bool = False,
+    tick_timeline: bool = False,
+    limit_names: Mapping[int, str] | None = None,
 ) -> None:
-    """Log one run's telemetry under ``prefix`` (the module doc's entities) to the stream ``rec``."""
+    """Log one run's telemetry under ``prefix`` (the module doc's entities) to the stream ``rec``;
+    ``limit_names`` (bit -> name) names the limits of ``limit_flags`` (``full`` only)."""
     import rerun as rr
 
     t, x_d, x = _check_run(prefix, run)
     index = time_columns(t, TICK_TIMELINE if tick_timeline else None)
-    pairs = [("position", POSITION_AXES, slice(0, 3), x_d, x)]
+    pairs = [("position", POSITION_AXES, 0, x_d, x)]
     if full and x_d.shape[1] == 6 and x.shape[1] == 6:
-        pairs.append(("rotation", ROTATION_AXES, slice(3, 6), x_d, x))
+        pairs.append(("rotation", ROTATION_AXES, 3, x_d, x))
     if full and "xd_d" in run and "xd" in run:
-        pairs.append(("velocity", TWIST_AXES, slice(0, 6), np.asarray(run["xd_d"]), np.asarray(run["xd"])))
-    for quantity, axes, columns, reference, measured in pairs:
-        for axis, column in zip(axes, range(columns.start, columns.stop), strict=True):
-            send_scalars(rec, f"{prefix}/{quantity}/{axis}/reference", index, reference[:, column])
-            send_scalars(rec, f"{prefix}/{quantity}/{axis}/measured", index, measured[:, column])
-    send_scalars(
-        rec, f"{prefix}/tracking_error_mm", index, np.linalg.norm(x_d[:, :3] - x[:, :3], axis=1) * 1e3
-    )
+        pairs.append(("velocity", TWIST_AXES, 0, np.asarray(run["xd_d"]), np.asarray(run["xd"])))
+    for quantity, axes, first, reference, measured in pairs:
+        for column, axis in enumerate(axes, start=first):
+            send_scalars(
+                rec, f"{prefix}/{quantity}/{axis}/reference", index, reference[:, column], f"{axis} reference"
+            )
+            send_scalars(
+                rec, f"{prefix}/{quantity}/{axis}/measured", index, measured[:, column], f"{axis} measured"
+            )
+    error_mm = np.linalg.norm(x_d[:, :3] - x[:, :3], axis=1) * 1e3
+    send_scalars(rec, f"{prefix}/tracking_error_mm", index, error_mm, "|x_d - x| (mm)")
     if "wrench" in run:
         wrench = np.asarray(run["wrench"], dtype=float)
-        send_scalars(rec, f"{prefix}/force_n", index, np.linalg.norm(wrench[:, :3], axis=1))
+        send_scalars(rec, f"{prefix}/force_n", index, np.linalg.norm(wrench[:, :3], axis=1), "|F| (N)")
         if full:
             for axis, column in zip(WRENCH_AXES, wrench.T, strict=True):
-                send_scalars(rec, f"{prefix}/wrench/{axis}", index, column)
+                send_scalars(rec, f"{prefix}/wrench/{axis}", index, column, axis)
     if not full:
         return
     if "command" in run:
         for axis, column in zip(TWIST_AXES, np.asarray(run["command"], dtype=float).T, strict=True):
-            send_scalars(rec, f"{prefix}/command/{axis}", index, column)
+            send_scalars(rec, f"{prefix}/command/{axis}", index, column, f"{axis} command")
     if "gripper_d" in run:
-        send_scalars(rec, f"{prefix}/gripper/reference", index, run["gripper_d"])
-    for tick, names in limit_events(run["limit_flags"]) if "limit_flags" in run else ():
-        rec.set_time(TIMELINE, duration=float(t[tick]))
-        if tick_timeline:
-            rec.set_time(TICK_TIMELINE, sequence=tick)
-        rec.log(f"{prefix}/limits", rr.TextLog(f"limit acting: {names}", level=rr.TextLogLevel.WARN))
+        send_scalars(rec, f"{prefix}/gripper/reference", index, run["gripper_d"], "gripper reference")
+    if "limit_flags" in run and limit_names:
+        for tick, names in limit_events(run["limit_flags"], limit_names):
+            rec.set_time(TIMELINE, duration=float(t[tick]))
+            if tick_timeline:
+                rec.set_time(TICK_TIMELINE, sequence=tick)
+            rec.log(f"{prefix}/limits", rr.TextLog(f"limit acting: {names}", level=rr.TextLogLevel.WARN))
 
 
 def open_recording(path: str | Path, application_id: str = APPLICATION_ID, recording_id: str | None = None):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lerobot_ff.viz import log_tracking
+from tests.viz.rrd import read_scalars
 
 rx = pytest.importorskip("rerun.experimental")
 
@@ -21,23 +22,6 @@ def telemetry(n: int = 500, lag_m: float = 0.01) -> dict[str, np.ndarray]:
     wrench = np.zeros((n, 6))
     wrench[:, 2] = 3.0
     return {"t": t, "x_d": x_d, "x": x, "wrench": wrench}
-
-
-def read_scalars(path, entity: str) -> tuple[np.ndarray, np.ndarray]:
-    """(time s, values) of a scalar entity, read back from the file."""
-    import pyarrow.compute as pc
-
-    store = rx.RrdReader(str(path)).store()
-    times, values = [], []
-    for chunk in store.stream().filter(content=entity).to_chunks():
-        batch = chunk.to_record_batch()
-        names = batch.schema.names
-        scalars = next(name for name in names if "Scalars" in name)
-        times.append(batch.column(names.index("time")).cast("int64").to_numpy() * 1e-9)
-        values.append(np.asarray(pc.list_flatten(batch.column(names.index(scalars)))))
-    time, value = np.concatenate(times), np.concatenate(values)
-    order = np.argsort(time)
-    return time[order], value[order]
 
 
 def test_reference_measured_error_and_force_round_trip(tmp_path):
@@ -70,3 +54,41 @@ def test_bad_runs_are_refused_before_anything_is_written(tmp_path):
     with pytest.raises(ValueError, match="no runs"):
         log_tracking(path, {})
     assert not path.exists()
+
+
+def test_full_telemetry_logs_every_array_and_one_event_per_limit_onset(tmp_path):
+    from lerobot_ff.viz.rerun_log import log_telemetry, open_recording
+    from tests.viz.rrd import entities, read_column
+
+    run = telemetry(n=100)
+    n = len(run["t"])
+    run |= {
+        "xd_d": np.tile([0.3, 0, 0, 0, 0, 0], (n, 1)),
+        "xd": np.tile([0.29, 0, 0, 0, 0, 0], (n, 1)),
+        "command": np.tile([0.31, 0, 0, 0, 0, 0], (n, 1)),
+        "gripper_d": np.linspace(0, 1, n),
+        "limit_flags": np.zeros(n, dtype=np.int64),
+    }
+    run["limit_flags"][10:20] = 4  # SPEED acts for 10 ticks: one event at tick 10
+    run["limit_flags"][15:30] |= 2  # WORKSPACE starts at 15 while SPEED still acts: one more event
+    path = tmp_path / "full.rrd"
+    rec = open_recording(path)
+    log_telemetry(rec, "telemetry", run, full=True, tick_timeline=True, limit_names={2: "WORKSPACE", 4: "SPEED"})
+    rec.flush()
+    rec.disconnect()
+    found = entities(path)
+    for entity in (
+        "/telemetry/rotation/rx/reference",
+        "/telemetry/velocity/wz/measured",
+        "/telemetry/wrench/fz",
+        "/telemetry/command/vx",
+        "/telemetry/gripper/reference",
+    ):
+        assert entity in found
+    _, vx = read_scalars(path, "/telemetry/velocity/vx/measured")
+    np.testing.assert_allclose(vx, 0.29)
+    ticks, _ = read_column(path, "/telemetry/command/vx", timeline="tick")
+    np.testing.assert_array_equal(ticks, np.arange(n))
+    times, texts = read_column(path, "/telemetry/limits", component="TextLog:text")
+    assert list(texts) == ["limit acting: SPEED", "limit acting: WORKSPACE"]
+    np.testing.assert_allclose(times, run["t"][[10, 15]])
