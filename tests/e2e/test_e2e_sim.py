@@ -21,6 +21,7 @@ import yaml
 
 from lerobot_ff.contracts import ACTION_KEYS
 from tests.e2e.cli import CONFIGS, run_cli
+from tests.e2e.tiny_act import TINY_ACT
 
 pytestmark = pytest.mark.slow
 
@@ -35,22 +36,6 @@ CAMERAS = ("front", "wrist")
 WIDTH, HEIGHT = 96, 72  # px
 SIM_CAMERAS = "--robot.sim_cameras={" + ", ".join(f"{c}: [{WIDTH}, {HEIGHT}]" for c in CAMERAS) + "}"
 TRAIN_STEPS = 5
-TINY_ACT = (
-    "--policy.device=cpu",
-    "--policy.pretrained_backbone_weights=null",  # torchvision weights cannot be downloaded offline
-    "--policy.dim_model=32",
-    "--policy.n_heads=2",
-    "--policy.dim_feedforward=64",
-    "--policy.n_encoder_layers=1",
-    "--policy.n_decoder_layers=1",
-    "--policy.n_vae_encoder_layers=1",
-    "--policy.latent_dim=8",
-    "--policy.chunk_size=10",
-    "--policy.n_action_steps=10",
-    "--batch_size=2",
-    "--num_workers=0",
-    "--log_freq=1",
-)
 EVAL_STEPS = 20
 
 

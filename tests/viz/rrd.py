@@ -39,4 +39,8 @@ def entities(path) -> set[str]:
     """Every entity path of the file's recording."""
     import rerun.experimental as rx
 
-    return {line.split(" ", 1)[0] for line in rx.RrdReader(str(path)).store().summary().splitlines() if line.startswith("/")}
+    return {
+        line.split(" ", 1)[0]
+        for line in rx.RrdReader(str(path)).store().summary().splitlines()
+        if line.startswith("/")
+    }

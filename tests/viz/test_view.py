@@ -55,7 +55,9 @@ def test_a_recorded_episode_holds_its_frames_and_its_telemetry(sim_dataset, tmp_
     onsets = np.flatnonzero(log["limit_flags"] & ~np.concatenate([[0], log["limit_flags"][:-1]]))
     assert len(read_column(path, "/telemetry/limits", component="TextLog:text")[1]) == len(onsets)
     assert not any(entity.startswith("/spline") for entity in found)  # pose actions: no spline
-    assert {"front", "x (m)", "rotation vector (rad)", "wrench (N, N m)", "safety limits"} <= blueprint_names(path)
+    assert {"front", "x (m)", "rotation vector (rad)", "wrench (N, N m)", "safety limits"} <= blueprint_names(
+        path
+    )
 
 
 def test_a_converted_episode_shows_the_spline_beside_the_source_actions(sim_dataset, tmp_path):

@@ -73,7 +73,9 @@ def test_full_telemetry_logs_every_array_and_one_event_per_limit_onset(tmp_path)
     run["limit_flags"][15:30] |= 2  # WORKSPACE starts at 15 while SPEED still acts: one more event
     path = tmp_path / "full.rrd"
     rec = open_recording(path)
-    log_telemetry(rec, "telemetry", run, full=True, tick_timeline=True, limit_names={2: "WORKSPACE", 4: "SPEED"})
+    log_telemetry(
+        rec, "telemetry", run, full=True, tick_timeline=True, limit_names={2: "WORKSPACE", 4: "SPEED"}
+    )
     rec.flush()
     rec.disconnect()
     found = entities(path)
