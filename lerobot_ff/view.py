@@ -102,7 +102,11 @@ def read_episode_frames(root: Path, episode: int, repo_id: str, cameras: bool = 
         path = dataset.root / dataset.meta.get_video_file_path(episode, key)
         start = meta[f"videos/{key}/from_timestamp"]
         decoded = decode_video_frames(
-            path, [float(start + t) for t in frames.timestamps], dataset.tolerance_s, "pyav", return_uint8=True
+            path,
+            [float(start + t) for t in frames.timestamps],
+            dataset.tolerance_s,
+            "pyav",
+            return_uint8=True,
         )
         frames.cameras[key.removeprefix("observation.images.")] = decoded.permute(0, 2, 3, 1).numpy()
     for key in dataset.meta.image_keys:
@@ -192,6 +196,58 @@ def log_frames(
             rec.log(f"{prefix}/cameras/{camera}", rr.Image(image).compress(jpeg_quality=85))
 
 
+@dataclass
+class EpisodeData:
+    """What ``view`` shows of one episode. ``spline`` (N, 6) at ``spline_t`` (N,) s: the curve of a
+    converted dataset's control points; ``source_actions`` (F, D): the actions it was fitted to
+    (None when the source dataset is not where the provenance says: ``source_root``)."""
+
+    root: Path
+    episode: int
+    repo_id: str
+    frames: EpisodeFrames
+    telemetry: dict[str, np.ndarray] | None
+    converted: bool = False
+    spline_t: np.ndarray | None = None
+    spline: np.ndarray | None = None
+    source_actions: np.ndarray | None = None
+    source_root: Path | None = None
+
+
+def load_episode(
+    root: str | Path, episode: int = 0, repo_id: str | None = None, cameras: bool = True
+) -> EpisodeData:
+    """Frames, telemetry and (converted dataset) spline and source actions of one episode.
+
+    Raises:
+        FileNotFoundError: ``root`` is not a LeRobot dataset. ValueError: no such episode.
+    """
+    from lerobot_ff.datasets import read_provenance
+
+    root = Path(root)
+    provenance = read_provenance(root)  # FileNotFoundError: not a dataset
+    repo_id = repo_id or (provenance or {}).get("repo_id") or f"local/{root.name}"
+    data = EpisodeData(root, episode, repo_id, read_episode_frames(root, episode, repo_id, cameras), None)
+    data.telemetry = read_episode_telemetry(root, episode)
+    if provenance is None or provenance.get("action_space") != "bspline":
+        return data
+    data.converted = True
+    names = data.frames.names["action"]
+    fps = 1.0 / provenance["knot_spacing_s"]
+    frames = len(data.frames.timestamps)
+    data.spline_t = (
+        data.telemetry["t"] if data.telemetry is not None else np.arange(0, frames / fps, 1 / CONTROL_RATE_HZ)
+    )
+    labels = data.frames.vectors["action"][:, [names.index(key) for key in POSE_KEYS]]
+    start_pose = provenance["episodes"][str(episode)]["start_pose"]
+    data.spline = decode_spline(labels, start_pose, fps, provenance["lookahead"], data.spline_t)
+    data.source_root = Path(provenance.get("source_root", ""))
+    if (data.source_root / "meta" / "info.json").is_file():
+        source = read_episode_frames(data.source_root, episode, provenance["source_repo_id"], cameras=False)
+        data.source_actions = source.vectors["action"]
+    return data
+
+
 def view_episode(
     root: Path, episode: int = 0, save: Path | None = None, repo_id: str | None = None
 ) -> Path | None:
@@ -199,15 +255,11 @@ def view_episode(
     import rerun as rr
 
     from lerobot_ff.control.safety import Limit
-    from lerobot_ff.datasets import read_provenance
     from lerobot_ff.viz.rerun_log import log_telemetry, send_scalars, time_columns
 
-    root = Path(root)
-    provenance = read_provenance(root)  # FileNotFoundError: not a dataset
-    repo_id = repo_id or (provenance or {}).get("repo_id") or f"local/{root.name}"
-    frames = read_episode_frames(root, episode, repo_id)
-    telemetry = read_episode_telemetry(root, episode)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"{repo_id}/episode_{episode}")
+    data = load_episode(root, episode, repo_id)
+    frames = data.frames
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"{data.repo_id}/episode_{episode}")
     layout = blueprint(list(frames.cameras))
     if save is not None:
         save.parent.mkdir(parents=True, exist_ok=True)
@@ -215,43 +267,27 @@ def view_episode(
     else:
         rec.spawn(default_blueprint=layout)
     try:
-        converted = provenance is not None and provenance.get("action_space") == "bspline"
-        log_frames(rec, frames, labels={"action": "control point"} if converted else {"action": "action"})
-        if telemetry is not None:
+        log_frames(rec, frames, labels={"action": "control point" if data.converted else "action"})
+        if data.telemetry is not None:
             limit_names = {int(limit): limit.name for limit in Limit}
-            log_telemetry(rec, "telemetry", telemetry, full=True, tick_timeline=True, limit_names=limit_names)
-        if converted:
-            names = frames.names["action"]
-            columns = [names.index(key) for key in POSE_KEYS]
-            fps = 1.0 / provenance["knot_spacing_s"]
-            t = (
-                telemetry["t"]
-                if telemetry is not None
-                else np.arange(0, len(frames.timestamps) / fps, 1 / CONTROL_RATE_HZ)
+            log_telemetry(
+                rec, "telemetry", data.telemetry, full=True, tick_timeline=True, limit_names=limit_names
             )
-            start_pose = provenance["episodes"][str(episode)]["start_pose"]
-            curve = decode_spline(
-                frames.vectors["action"][:, columns], start_pose, fps, provenance["lookahead"], t
-            )
+        if data.spline is not None:
             for column, key in enumerate(POSE_KEYS):
-                send_scalars(rec, f"spline/{key}", time_columns(t), curve[:, column], f"spline {key}")
-            source = Path(provenance.get("source_root", ""))
-            if (source / "meta" / "info.json").is_file():
-                source_frames = read_episode_frames(
-                    source, episode, provenance["source_repo_id"], cameras=False
+                send_scalars(
+                    rec, f"spline/{key}", time_columns(data.spline_t), data.spline[:, column], f"spline {key}"
                 )
-                actions = {"source_action": source_frames.vectors["action"]}
-                log_frames(
-                    rec,
-                    EpisodeFrames(
-                        source_frames.timestamps, actions, {"source_action": source_frames.names["action"]}
-                    ),
-                    labels={"source_action": "source action"},
-                )
-            else:
-                rec.log(
-                    "frames/source_action", rr.TextLog(f"source dataset not found at {source}"), static=True
-                )
+        if data.source_actions is not None:
+            source = EpisodeFrames(
+                frames.timestamps,
+                {"source_action": data.source_actions},
+                {"source_action": frames.names["action"]},
+            )
+            log_frames(rec, source, labels={"source_action": "source action"})
+        elif data.converted:
+            message = f"source dataset not found at {data.source_root}"
+            rec.log("frames/source_action", rr.TextLog(message), static=True)
         rec.flush()
     finally:
         rec.disconnect()

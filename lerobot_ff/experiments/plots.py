@@ -6,7 +6,12 @@
   paper's "cumulative success rate over task execution time"), one panel per condition;
 - ``tracking_traces.png`` (``tracking_traces_<rate>hz_k<K>_m<M>.png`` for several conditions): reference
   vs measured TCP position and the tracking error over one episode per controller, the transfer
-  phase shaded.
+  phase shaded;
+- ``seam_jumps.png``, when the episodes have them (policy rollouts; teleoperation has no action
+  chunks): the reference velocity jump at chunk seams beside the one at other frames.
+
+:func:`plot_episode` draws one recorded episode (``lerobot_ff.view.load_episode``): its 500 Hz
+reference and measured pose, its frame-rate actions and, for a converted dataset, the spline.
 """
 
 from __future__ import annotations
@@ -43,6 +48,20 @@ def _pyplot():
     return plt
 
 
+def _rank(name: str) -> int:
+    """Position of a record's ``controller`` in tables and plots (unknown names last)."""
+    order = list(CONTROLLERS)
+    return order.index(name) if name in order else len(order)
+
+
+def _label(name: str) -> str:
+    return CONTROLLERS[name].label if name in CONTROLLERS else name
+
+
+def _colour(name: str) -> str:
+    return COLOURS.get(name, "tab:purple")
+
+
 def _condition(record: dict) -> tuple:
     return tuple(record[key] for key in CONDITION_KEYS)
 
@@ -71,9 +90,8 @@ def _by_condition(records: list[dict]) -> dict[tuple, dict[str, list[dict]]]:
     out: dict[tuple, dict[str, list[dict]]] = {}
     for record in records:
         out.setdefault(_condition(record), {}).setdefault(record["controller"], []).append(record)
-    order = list(CONTROLLERS)
     return {
-        condition: dict(sorted(by.items(), key=lambda item: order.index(item[0])))
+        condition: dict(sorted(by.items(), key=lambda item: _rank(item[0])))
         for condition, by in sorted(out.items())
     }
 
@@ -99,7 +117,7 @@ def plot_completion_times(records: list[dict], path: str | Path) -> Path:
                 i + rng.uniform(-0.15, 0.15, len(values)),
                 values,
                 s=12,
-                color=COLOURS[name],
+                color=_colour(name),
                 alpha=0.8,
                 zorder=3,
             )
@@ -120,7 +138,7 @@ def plot_cumulative_success(records: list[dict], path: str | Path) -> Path:
     legend sits below the panels, where it covers no curve."""
     plt = _pyplot()
     conditions = _by_condition(records)
-    order = [name for name in CONTROLLERS if any(name in by for by in conditions.values())]
+    order = sorted({name for by in conditions.values() for name in by}, key=_rank)
     width = max(PANEL_WIDTH_IN * min(len(conditions), 4), MIN_FIGURE_WIDTH_IN)
     legend_columns = min(len(order), 4 if width >= 8.0 else 2)  # in one row, or two
     legend_height = 0.25 + 0.2 * -(-len(order) // legend_columns)  # in
@@ -138,8 +156,8 @@ def plot_cumulative_success(records: list[dict], path: str | Path) -> Path:
                 np.concatenate([[0.0], times, [horizon]]),
                 np.concatenate([[0.0], steps, [steps[-1] if len(steps) else 0.0]]),
                 where="post",
-                color=COLOURS[name],
-                linestyle=LINESTYLES[name],
+                color=_colour(name),
+                linestyle=LINESTYLES.get(name, "-"),
                 linewidth=1.8,
             )
             shown.setdefault(name, line)
@@ -152,7 +170,7 @@ def plot_cumulative_success(records: list[dict], path: str | Path) -> Path:
     axes[0].set_ylabel("fraction of all episodes succeeded")
     fig.legend(
         [shown[name] for name in order],
-        [CONTROLLERS[name].label for name in order],
+        [_label(name) for name in order],
         loc="lower center",
         ncol=legend_columns,
         fontsize=8,
@@ -181,21 +199,20 @@ def plot_tracking_traces(
     by_index = {record.get("index"): record for record in episodes or []}
     plt = _pyplot()
     fig, axes = plt.subplots(len(chosen), 2, figsize=(11, 2.4 * len(chosen)), squeeze=False, sharex=True)
-    order = list(CONTROLLERS)
-    for row, name in enumerate(sorted(chosen, key=order.index)):
+    for row, name in enumerate(sorted(chosen, key=_rank)):
         tr = chosen[name]
         t, x_d, x = np.asarray(tr["t"]), np.asarray(tr["x_d"]), np.asarray(tr["x"])
         axis = _moving_axis(t, x_d, tr["transfer"])
         left, right = axes[row]
         left.plot(t, x_d[:, axis], color="k", lw=1.0, label="reference x_d")
-        left.plot(t, x[:, axis], color=COLOURS[name], lw=1.4, label="measured x")
-        right.plot(t, np.linalg.norm(x_d - x, axis=1) * 1e3, color=COLOURS[name], lw=1.0)
+        left.plot(t, x[:, axis], color=_colour(name), lw=1.4, label="measured x")
+        right.plot(t, np.linalg.norm(x_d - x, axis=1) * 1e3, color=_colour(name), lw=1.0)
         for ax in (left, right):
             for start, end in tr["transfer"]:
                 ax.axvspan(start, end, color="gold", alpha=0.25, lw=0)
             ax.grid(alpha=0.3)
         left.set_ylabel(f"{'xyz'[axis]} (m)")
-        left.set_title(f"{CONTROLLERS[name].label} (seed {tr['seed']})", fontsize=9, loc="left")
+        left.set_title(f"{_label(name)} (seed {tr['seed']})", fontsize=9, loc="left")
         right.set_ylabel("|x_d - x| (mm)")
         if (record := by_index.get(tr.get("index"))) is not None:
             right.set_title(_outcome(record), fontsize=9, loc="left")
@@ -214,6 +231,91 @@ def _outcome(record: dict) -> str:
     )
     rms = record["transfer_rms_error_m"]
     return ended + ("" if rms is None else f"; transfer RMS {rms * 1e3:.2f} mm")
+
+
+SEAM_KEYS = ("seam_velocity_jump_mean_mps", "interior_velocity_jump_mean_mps")
+"""Per-episode reference velocity jumps (m/s) at the frames that start an action chunk and at the
+others (the policy study's rollouts record them)."""
+
+
+def has_seam_jumps(records: list[dict]) -> bool:
+    return any(record.get(SEAM_KEYS[0]) is not None for record in records)
+
+
+def plot_seam_jumps(records: list[dict], path: str | Path) -> Path:
+    """Per controller and condition: box plots of the episodes' mean reference velocity jump at
+    chunk seams (filled) and at the other frames (hollow), m/s. ValueError without seam jumps."""
+    if not has_seam_jumps(records):
+        raise ValueError(f"no episode has {SEAM_KEYS[0]}: seam jumps come from policy rollouts")
+    plt = _pyplot()
+    conditions = _by_condition([r for r in records if r.get(SEAM_KEYS[0]) is not None])
+    fig, axes = _panels(plt, len(conditions), sharey=True)
+    for ax, (condition, by_controller) in zip(axes, conditions.items(), strict=False):
+        names = list(by_controller)
+        for offset, key, filled in ((-0.18, SEAM_KEYS[0], True), (0.18, SEAM_KEYS[1], False)):
+            values = [[r[key] for r in by_controller[n] if r.get(key) is not None] or [np.nan] for n in names]
+            parts = ax.boxplot(
+                values,
+                positions=np.arange(1, len(names) + 1) + offset,
+                widths=0.3,
+                showfliers=False,
+                patch_artist=True,
+                medianprops={"color": "black"},
+            )
+            for box, name in zip(parts["boxes"], names, strict=True):
+                box.set_facecolor(_colour(name) if filled else "white")
+                box.set_edgecolor(_colour(name))
+        ax.set_xticks(range(1, len(names) + 1), [n.replace("_", "\n") for n in names], fontsize=8)
+        ax.set_title(_title(condition), fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("reference velocity jump (m/s)")
+    fig.suptitle("Velocity jumps at chunk seams (filled) and at other frames (hollow)")
+    return _save(plt, fig, path)
+
+
+def plot_episode(episode, path: str | Path) -> Path:
+    """One recorded episode (``lerobot_ff.view.EpisodeData``): per TCP coordinate, the 500 Hz
+    reference and measured pose, the frame-rate actions (dots) and, converted, the spline the
+    control points make (dashed) beside the source actions the spline was fitted to (crosses)."""
+    from lerobot_ff.contracts import POSE_KEYS
+
+    frames, log = episode.frames, episode.telemetry
+    names = frames.names.get("action", [])
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(10, 6.6), sharex=True)
+    for axis, (ax, key) in enumerate(zip(axes, POSE_KEYS[:3], strict=True)):
+        if log is not None:
+            ax.plot(log["t"], log["x_d"][:, axis], color="k", lw=1.0, label="reference x_d (500 Hz)")
+            ax.plot(log["t"], log["x"][:, axis], color="tab:blue", lw=1.2, label="measured x (500 Hz)")
+        if key in names:
+            label = "control points (frames)" if episode.converted else "actions (frames)"
+            ax.plot(
+                frames.timestamps,
+                frames.vectors["action"][:, names.index(key)],
+                ".",
+                ms=4,
+                color="tab:red",
+                label=label,
+            )
+        if episode.spline is not None:
+            ax.plot(
+                episode.spline_t,
+                episode.spline[:, axis],
+                "--",
+                color="tab:orange",
+                lw=1.4,
+                label="spline of the control points",
+            )
+        if episode.source_actions is not None:
+            source = episode.source_actions[:, names.index(key)]
+            ax.plot(frames.timestamps, source, "x", ms=4, color="tab:green", label="source actions (fitted)")
+        ax.set_ylabel(f"{key[0]} (m)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best", ncol=2)
+    axes[-1].set_xlabel("time (s) since the episode's first frame")
+    kind = "converted (spline action space)" if episode.converted else "recorded"
+    fig.suptitle(f"Episode {episode.episode} of {episode.root.name}, {kind}")
+    return _save(plt, fig, path)
 
 
 def _moving_axis(t: np.ndarray, x_d: np.ndarray, transfer: list) -> int:
@@ -255,4 +357,6 @@ def plot_all(document: dict, output_dir: str | Path) -> list[Path]:
                 document["traces"], output_dir / f"{name}.png", condition, document["episodes"]
             )
         )
+    if has_seam_jumps(document["episodes"]):
+        paths.append(plot_seam_jumps(document["episodes"], output_dir / "seam_jumps.png"))
     return paths

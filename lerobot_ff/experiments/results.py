@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from datetime import datetime
 from pathlib import Path
@@ -39,6 +40,7 @@ from lerobot_ff.experiments.stats import GROUP_KEYS, summarise
 
 RESULTS_FILE = "results.json"
 TRACE_RATE_HZ = 100.0
+_FLAT_LIST = re.compile(r"\[[^\[\]{}\"]*\]")  # a JSON list holding no list, object or string
 SWEEP_EPISODE_KEYS = (
     *GROUP_KEYS,
     "success",
@@ -111,9 +113,12 @@ def build_results(
 
 
 def write_results(document: dict, path: str | Path) -> Path:
+    """``document`` as indented JSON, each list of numbers on one line (traces stay readable and small)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
+    text = json.dumps(document, indent=1, allow_nan=False)
+    text = _FLAT_LIST.sub(lambda match: re.sub(r"\s+", "", match.group()).replace(",", ", "), text)
+    path.write_text(text + "\n")
     return path
 
 

@@ -125,3 +125,41 @@ def format_table(summaries: list[dict]) -> str:
         )
     lines.append("completion: mean ± std of successful episodes; force peak: mean / max; Welch: vs baseline")
     return "\n".join(lines)
+
+
+def markdown_table(summaries: list[dict]) -> str:
+    """The summaries as the Markdown table of docs/EXPERIMENTS.md: success, completion time mean ± std
+    (s) and its ratio to the baseline's at the same condition, transfer RMS (mm), insertion force
+    peak mean / max (N), Welch's t and one-tailed p against the baseline."""
+
+    def fmt(value, spec: str) -> str:
+        return "–" if value is None else format(value, spec)
+
+    baseline = {
+        tuple(s[key] for key in CONDITION_KEYS): s["completion_mean_s"]
+        for s in summaries
+        if s["controller"] == BASELINE
+    }
+    lines = [
+        "| rate Hz | K N/m | controller | success | completion s | vs baseline | transfer RMS mm "
+        "| force peak N (mean / max) | Welch t, p |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        base = baseline.get(tuple(s[key] for key in CONDITION_KEYS))
+        mean, std = s["completion_mean_s"], s["completion_std_s"]
+        ratio = None if mean is None or not base else mean / base
+        rms = s["transfer_rms_mean_m"]
+        welch = (
+            "–"
+            if s["welch_t_vs_baseline"] is None
+            else f"{s['welch_t_vs_baseline']:.2f}, {s['welch_p_vs_baseline']:.2g}"
+        )
+        label = CONTROLLERS[s["controller"]].label if s["controller"] in CONTROLLERS else s["controller"]
+        lines.append(
+            f"| {s['rate_hz']:g} | {s['stiffness_n_per_m']:g} | {label} | {s['success_rate']:.0%} "
+            f"| {'–' if mean is None else f'{mean:.2f} ± {std:.2f}'} | {fmt(ratio, '.2f')} "
+            f"| {'–' if rms is None else f'{rms * 1e3:.2f} ± {s["transfer_rms_std_m"] * 1e3:.2f}'} "
+            f"| {s['force_peak_mean_n']:.1f} / {s['force_peak_max_n']:.1f} | {welch} |"
+        )
+    return "\n".join(lines)
