@@ -159,8 +159,7 @@ def make_devices(config: EpisodeConfig):
         )
     )
     teleop.connect()
-    robot.connect()
-    teleop.attach(robot)
+    robot.connect()  # the rendezvous attaches the operator to the robot's simulation
     return robot, teleop
 
 

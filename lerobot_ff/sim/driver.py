@@ -29,7 +29,6 @@ import math
 import os
 import threading
 import time
-import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -48,14 +47,6 @@ FOLLOWING_ERROR_LIMIT = 0.05  # rad: the servo target never runs further ahead o
 STOP_DECELERATION = 10.0  # m/s^2 (and rad/s^2), ur_rtde's speedStop default
 SPIN_MARGIN_S = 5e-4  # s: sleep until this close to the period's end, then spin
 MAX_LAG_S = 0.5  # s: real time this far behind the wall clock (a stall) restarts its schedule
-
-_connected: list[weakref.ref] = []  # connected drivers of this process, oldest first
-
-
-def connected_drivers() -> list[MujocoDriver]:
-    """The MuJoCo drivers connected in this process, the most recent last (how a scripted operator
-    started by the stock CLIs finds the simulation the robot created)."""
-    return [driver for ref in _connected if (driver := ref()) is not None]
 
 
 def _rotvec_to_quat(rotvec: np.ndarray, out: np.ndarray) -> None:
@@ -224,15 +215,12 @@ class MujocoDriver:
         with self.lock:
             self._connected = True
             self._wall_due = None
-            if self not in connected_drivers():
-                _connected.append(weakref.ref(self))
 
     def disconnect(self) -> None:
         """Stop at once (hold the current joint positions) and close the renderers; idempotent."""
         with self.lock:
             self._hold()
             self._connected = False
-            _connected[:] = [ref for ref in _connected if ref() not in (None, self)]
             for renderer in self._renderers.values():
                 renderer.close()
             self._renderers.clear()

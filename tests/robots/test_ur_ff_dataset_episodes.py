@@ -213,7 +213,7 @@ def test_hooks_install_once_and_robots_stop_listening_on_disconnect(tmp_path):
     second = make_robot(tmp_path, telemetry_dir=str(tmp_path / "second"))
     first.connect()
     second.connect()
-    dataset_hooks.install_dataset_hooks()
+    dataset_hooks.install()
     for name in ("add_frame", "save_episode", "clear_episode_buffer"):
         original = getattr(LeRobotDataset, name).__wrapped__
         assert getattr(LeRobotDataset, name).__name__ == name

@@ -230,19 +230,6 @@ def test_real_time_paces_to_the_wall_clock():
     d.disconnect()
 
 
-def test_connected_drivers_lists_the_live_simulations_newest_last():
-    from lerobot_ff.sim.driver import connected_drivers
-
-    first, second = MujocoDriver(camera_size=None), MujocoDriver(camera_size=None)
-    first.connect()
-    second.connect()
-    assert connected_drivers()[-2:] == [first, second]
-    second.disconnect()
-    assert second not in connected_drivers() and connected_drivers()[-1] is first
-    first.disconnect()
-    assert first not in connected_drivers()
-
-
 def test_period_hooks_run_after_each_period_with_the_new_time(driver):
     times = []
     driver.period_hooks.append(times.append)

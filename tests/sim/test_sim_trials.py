@@ -24,7 +24,6 @@ def run_trials(mode: str, action_space: str, seed: int, max_s: float) -> dict:
     teleop.connect()
     robot.connect()
     try:
-        teleop.attach(robot)
         driver = robot.driver
         robot.start_episode(0)  # keep the whole control-rate log
         aims, rests, phase = [], [], None

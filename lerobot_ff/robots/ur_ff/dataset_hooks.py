@@ -1,9 +1,11 @@
 """The dataset tells the robot where episodes are: thin wrappers around ``LeRobotDataset``'s
-``add_frame``, ``save_episode`` and ``clear_episode_buffer`` that notify every listening robot.
+``add_frame``, ``save_episode`` and ``clear_episode_buffer`` that notify every connected robot.
 
 Stock ``lerobot-record`` (and ``lerobot-rollout``'s recording strategies) never tell a robot that
-an episode starts, ends or is re-recorded; the dataset knows. :func:`listen` installs the wrappers
-(once per process, idempotently) and adds a listener with three methods:
+an episode starts, ends or is re-recorded; the dataset knows. :func:`install` wraps the three
+methods (once per process, idempotently); each wrapper then notifies the episode telemetry
+(``robot.episodes``, a :class:`DatasetListener`) of every robot connected in this process
+(:func:`lerobot_ff.rendezvous.robots`):
 
     frame_added(dataset)             after a frame was added to the episode buffer
     episode_saved(dataset, index)    after the buffered episode was saved as episode ``index``
@@ -18,30 +20,29 @@ from __future__ import annotations
 import functools
 import logging
 import threading
-import weakref
+from typing import Protocol, runtime_checkable
+
+from lerobot_ff import rendezvous
 
 logger = logging.getLogger(__name__)
 
 HOOK_MARK = "__lerobot_ff_hook__"  # set on a wrapper: a method carrying it is never wrapped again
 
-_listeners: weakref.WeakSet = weakref.WeakSet()
-_lock = threading.Lock()  # guards _listeners and the installation
+_lock = threading.Lock()  # guards the installation
 
 
-def listen(listener) -> None:
-    """Install the wrappers (if not yet) and notify ``listener`` (held weakly) of every dataset's episodes."""
-    install_dataset_hooks()
-    with _lock:
-        _listeners.add(listener)
+@runtime_checkable
+class DatasetListener(Protocol):
+    """What a robot's ``episodes`` implements to hear of a dataset's episodes."""
+
+    def frame_added(self, dataset) -> None: ...
+
+    def episode_saved(self, dataset, index: int) -> None: ...
+
+    def episode_cleared(self, dataset) -> None: ...
 
 
-def stop_listening(listener) -> None:
-    """No more notifications for ``listener`` (no-op if it was not listening)."""
-    with _lock:
-        _listeners.discard(listener)
-
-
-def install_dataset_hooks() -> None:
+def install() -> None:
     """Wrap ``LeRobotDataset.add_frame``, ``save_episode`` and ``clear_episode_buffer`` (idempotent)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -58,11 +59,19 @@ def install_dataset_hooks() -> None:
                 setattr(LeRobotDataset, name, wrapper)
 
 
+def listeners() -> list[DatasetListener]:
+    """The episode telemetry of every connected robot that has one."""
+    found = []
+    for robot in rendezvous.robots():
+        listener = getattr(robot, "episodes", None)
+        if isinstance(listener, DatasetListener):
+            found.append(listener)
+    return found
+
+
 def _notify(event: str, dataset, *arguments) -> None:
     """Call ``listener.<event>(dataset, *(argument(dataset) for each argument))`` on every listener."""
-    with _lock:
-        listeners = list(_listeners)
-    for listener in listeners:
+    for listener in listeners():
         try:
             getattr(listener, event)(dataset, *(argument(dataset) for argument in arguments))
         except Exception:  # noqa: BLE001 - the dataset's caller must never see a listener's failure

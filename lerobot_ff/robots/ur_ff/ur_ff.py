@@ -48,6 +48,7 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 from lerobot.utils.errors import DeviceNotConnectedError
 
+from lerobot_ff import rendezvous
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.control import (
     AdmittanceController,
@@ -176,22 +177,14 @@ class UrFf(Robot):
         self._observed_rotvec.reset()
         self._last_pose = self._last_gripper = None
         self.episodes = EpisodeTelemetry(self.loop, self.config.telemetry_dir)
-        dataset_hooks.listen(self.episodes)  # a LeRobotDataset's episodes now delimit the logs
+        dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs of connected robots
         if self._realtime:
             self.runner = RealTimeRunner(
                 self.loop, on_failure=self._on_failure, priority=self.config.control_thread_priority
             )
             self.runner.start()
-        # The stock CLIs connect the teleoperator first and never link it to the robot: a leader arm
-        # (or, in simulation, the scripted operator) of this process gets the robot as its anchor,
-        # and as its stream target in stream mode.
-        from lerobot_ff.teleoperators.ff_scripted import attach_connected_operators
-        from lerobot_ff.teleoperators.omy_l100 import attach_connected_leaders
-
-        stream = self.config.reference_mode == "stream"
-        attach_connected_leaders(self, stream=stream)
-        if self.config.backend == "mujoco":
-            attach_connected_operators(self, stream=stream)
+        # The stock CLIs never link the teleoperator to the robot: the connected ones meet it here.
+        rendezvous.join_robot(self, stream=self.config.reference_mode == "stream")
         logger.info(
             "%s connected (%s backend, %s mode).", self, self.config.backend, self.config.reference_mode
         )
@@ -280,7 +273,7 @@ class UrFf(Robot):
     @check_if_not_connected
     def disconnect(self) -> None:
         """Stop the control thread, save the open episode, stop the robot and close everything."""
-        dataset_hooks.stop_listening(self.episodes)
+        rendezvous.leave(self)  # no more teleoperators or dataset events
         try:
             if self.runner is not None:
                 self._let_spline_come_to_rest()

@@ -1,6 +1,6 @@
 """The scripted cube-in-hole operator, LeRobot teleoperator type ``ff_scripted`` (MuJoCo loads on use)."""
 
 from lerobot_ff.teleoperators.ff_scripted.config_ff_scripted import FfScriptedConfig
-from lerobot_ff.teleoperators.ff_scripted.ff_scripted import FfScripted, attach_connected_operators
+from lerobot_ff.teleoperators.ff_scripted.ff_scripted import FfScripted
 
-__all__ = ["FfScripted", "FfScriptedConfig", "attach_connected_operators"]
+__all__ = ["FfScripted", "FfScriptedConfig"]

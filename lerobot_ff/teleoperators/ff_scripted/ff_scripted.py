@@ -2,9 +2,9 @@
 
 How it watches the robot: it lives in the same process as the ``ur_ff`` robot's MuJoCo backend and
 holds a handle to that :class:`lerobot_ff.sim.driver.MujocoDriver`: the one given to
-:meth:`FfScripted.attach` (a ``ur_ff`` robot or the driver itself), or else the most recently
-connected driver of the process (the stock CLIs connect the teleoperator first and never link the
-two). Each perception reads the TCP pose (``read_state``), the cube pose and the gripper from it,
+:meth:`FfScripted.attach` (a ``ur_ff`` robot or the driver itself). The stock CLIs never link the
+two; the rendezvous (:mod:`lerobot_ff.rendezvous`) does: the newest ``ur_ff`` on the MuJoCo backend
+connected in this process is attached, whichever of the two connects first. Each perception reads the TCP pose (``read_state``), the cube pose and the gripper from it,
 on the simulated clock, which lock-step and real time share.
 
 The operator looks and decides from the driver's period hook (every control period, on the
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import weakref
 from functools import cached_property
 from typing import Any
 
@@ -29,6 +28,7 @@ import numpy as np
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
+from lerobot_ff import rendezvous
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.teleoperators.ff_scripted.config_ff_scripted import FfScriptedConfig
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator
@@ -36,17 +36,6 @@ from lerobot_ff.teleoperators.ff_scripted.planner import Perception, Skill
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
 logger = logging.getLogger(__name__)
-
-_connected_operators: weakref.WeakSet = weakref.WeakSet()
-
-
-def attach_connected_operators(robot: Any, stream: bool) -> int:
-    """Attach every connected ``ff_scripted`` operator of this process to ``robot`` (see
-    :meth:`FfScripted.attach`); returns how many. For a robot's ``connect()``."""
-    operators = list(_connected_operators)
-    for operator in operators:
-        operator.attach(robot, stream=stream)
-    return len(operators)
 
 
 class FfScripted(Teleoperator):
@@ -91,18 +80,18 @@ class FfScripted(Teleoperator):
 
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
-        """Ready to operate; the simulation is found on the first action (the robot may connect later)."""
+        """Ready to operate; the simulation comes with the robot (already connected, or connecting later)."""
         self._connected = True
         self._action_rotvec.reset()
-        _connected_operators.add(self)
+        rendezvous.join_teleoperator(self)  # a connected ur_ff on the MuJoCo backend is attached now
         logger.info(
             f"{self} connected (rate {self.config.rate_hz or 'stream'} Hz, {self.config.action_space})."
         )
 
     @check_if_not_connected
     def disconnect(self) -> None:
+        rendezvous.leave(self)
         self.attach(None)
-        _connected_operators.discard(self)
         self._connected = False
 
     def attach(self, robot: Any, stream: bool = False) -> None:
@@ -113,7 +102,7 @@ class FfScripted(Teleoperator):
         if robot is None:
             return
         driver = getattr(robot, "driver", robot)
-        if not hasattr(driver, "cube_pose"):
+        if not _has_simulation(driver):
             raise ValueError(f"ff_scripted needs the MuJoCo cube-in-hole simulation, got {robot!r}")
         if stream and not callable(getattr(robot, "feed_stream", None)):
             raise ValueError(
@@ -122,6 +111,12 @@ class FfScripted(Teleoperator):
         self._use(driver)
         if stream:
             self._stream_robot = robot
+
+    def meet(self, robot: Any, stream: bool) -> None:
+        """Rendezvous (:mod:`lerobot_ff.rendezvous`): a robot connected in this process; attach it if it
+        runs the simulation (a ``ur_ff`` on the MuJoCo backend), feeding it in ``stream`` mode."""
+        if _has_simulation(getattr(robot, "driver", None)):
+            self.attach(robot, stream=stream)
 
     @check_if_not_connected
     def get_action(self) -> dict[str, float]:
@@ -140,15 +135,10 @@ class FfScripted(Teleoperator):
 
     def _sim(self):
         if self._driver is None:
-            from lerobot_ff.sim.driver import connected_drivers
-
-            drivers = connected_drivers()
-            if not drivers:
-                raise RuntimeError(
-                    "ff_scripted operates the MuJoCo cube-in-hole scene, and no simulation is connected in this "
-                    "process: use it with --robot.type=ur_ff --robot.backend=mujoco"
-                )
-            self._use(drivers[-1])
+            raise RuntimeError(
+                "ff_scripted operates the MuJoCo cube-in-hole scene, and no simulation is connected in this "
+                "process: use it with --robot.type=ur_ff --robot.backend=mujoco"
+            )
         if self.operator is None or self._driver.trial_start_s != self._trial_start:
             self._new_operator()
         return self._driver
@@ -204,3 +194,8 @@ class FfScripted(Teleoperator):
                 return
             pose, gripper = np.array(self.operator.output_pose), self.operator.gripper
         robot.feed_stream(t, pose, gripper)
+
+
+def _has_simulation(driver: Any) -> bool:
+    """Whether ``driver`` is the cube-in-hole simulation (:class:`lerobot_ff.sim.driver.MujocoDriver`)."""
+    return hasattr(driver, "cube_pose") and hasattr(driver, "period_hooks")

@@ -19,7 +19,6 @@ import logging
 import math
 import threading
 import time
-import weakref
 from typing import Any, Protocol
 
 import draccus
@@ -28,6 +27,7 @@ from lerobot.motors import Motor, MotorCalibration, MotorNormMode
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
+from lerobot_ff import rendezvous
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.teleoperators.omy_l100.config_omy_l100 import OmyL100Config
 from lerobot_ff.teleoperators.omy_l100.kinematics import gravity_torques, handle_pose
@@ -79,19 +79,6 @@ RESOLUTION = 4096  # ticks per turn of every X-series model used here
 MIN_TRIGGER_TRAVEL_TICKS = 100
 OPEN_TRIGGER_TICKS = RESOLUTION // 2  # calibration puts the released trigger at half a turn
 REFUSAL_LOG_PERIOD_S = 2.0  # auto-engage retries every action; say why it refuses this often
-
-
-_connected_leaders: weakref.WeakSet[OmyL100] = weakref.WeakSet()
-
-
-def attach_connected_leaders(robot: Any, stream: bool) -> int:
-    """Attach every connected OMY-L100 of this process to ``robot`` (see :meth:`OmyL100.attach`);
-    returns how many. For a robot's ``connect()``: the stock CLIs connect the teleoperator first and
-    never link the two, so ``ur_ff`` calls this to receive the stream and serve as the engage anchor."""
-    leaders = list(_connected_leaders)
-    for leader in leaders:
-        leader.attach(robot, stream=stream)
-    return len(leaders)
 
 
 class StreamTarget(Protocol):
@@ -230,7 +217,7 @@ class OmyL100(Teleoperator):
         except BaseException:
             self._close_bus()
             raise
-        _connected_leaders.add(self)
+        rendezvous.join_teleoperator(self)  # a connected robot is attached now, a later one on its connect
         logger.info(f"{self} connected.")
 
     @check_if_not_connected
@@ -409,7 +396,7 @@ class OmyL100(Teleoperator):
     @check_if_not_connected
     def disconnect(self) -> None:
         """Stop sampling, disengage and switch every motor's torque off (the arm is passive)."""
-        _connected_leaders.discard(self)
+        rendezvous.leave(self)
         self._close_bus()
         logger.info(f"{self} disconnected.")
 
@@ -462,6 +449,11 @@ class OmyL100(Teleoperator):
             self._robot = robot
             self._stream_target = robot if stream else None
             self._decimator.reset()
+
+    def meet(self, robot: Any, stream: bool) -> None:
+        """Rendezvous (:mod:`lerobot_ff.rendezvous`): the robot connected in this process is the one this
+        leader drives (the stock CLIs never link the two); ``stream``: it takes the samples."""
+        self.attach(robot, stream=stream)
 
     @property
     def is_engaged(self) -> bool:

@@ -9,6 +9,7 @@ pytest.importorskip("mujoco")
 
 from lerobot.teleoperators.utils import make_teleoperator_from_config  # noqa: E402
 
+from lerobot_ff import rendezvous  # noqa: E402
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted.operator import DECISION_PERIOD_S, ScriptedOperator  # noqa: E402
@@ -61,10 +62,8 @@ def test_made_by_lerobots_factory_with_ur_ffs_action_keys():
     assert teleop.feedback_features == {}
 
 
-def test_without_a_simulation_it_says_what_it_needs(monkeypatch):
-    import lerobot_ff.sim.driver
-
-    monkeypatch.setattr(lerobot_ff.sim.driver, "_connected", [])  # no simulation in this process
+def test_without_a_simulation_it_says_what_it_needs():
+    assert not rendezvous.robots()  # no robot, so no simulation, is connected in this process
     teleop = FfScripted(FfScriptedConfig(id="op"))
     teleop.connect()
     try:
@@ -150,7 +149,7 @@ def test_a_new_scene_restarts_the_operator(connected):
 def test_stream_feeds_the_robot_every_control_period(connected):
     robot = make_robot("stream", 30.0)
     teleop = FfScripted(FfScriptedConfig(rate_hz=None, id="op"))
-    robot, teleop = connected(robot, teleop)  # ur_ff.connect() links the operator as a stream source
+    robot, teleop = connected(robot, teleop)  # the rendezvous links the operator as a stream source
     fed = []
     feed = robot.feed_stream
     robot.feed_stream = lambda t, pose, gripper=None: (fed.append(t), feed(t, pose, gripper))
@@ -160,3 +159,17 @@ def test_stream_feeds_the_robot_every_control_period(connected):
     assert robot.loop.reference.last_update_time == pytest.approx(fed[-1])
     teleop.attach(None)
     assert teleop._on_period not in robot.driver.period_hooks
+
+
+def test_an_operator_connected_after_the_robot_watches_its_simulation(connected):
+    robot = make_robot("finite_difference", 15.0)
+    teleop = FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
+    robot.connect()
+    teleop.connect()  # the rendezvous attaches the robot that is already connected
+    try:
+        assert teleop._on_period in robot.driver.period_hooks
+        assert run_trial(robot, teleop, max_actions=15 * 20)["success"]
+    finally:
+        teleop.disconnect()
+        robot.disconnect()
+    assert teleop not in rendezvous.teleoperators() and robot not in rendezvous.robots()

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lerobot_ff import rendezvous
 from lerobot_ff.contracts import POSE_KEYS
-from lerobot_ff.teleoperators.omy_l100 import OmyL100, attach_connected_leaders
+from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot
 from lerobot_ff.trajectory.so3 import rotvec_difference
@@ -173,7 +174,7 @@ def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, r
         monkeypatch.setattr(
             robot, "feed_stream", lambda t, pose, gripper: (fed.append(pose), feed(t, pose, gripper))
         )
-    # The stock CLIs' order: teleoperator first; ur_ff.connect() links the connected leader itself.
+    # The stock CLIs' order: teleoperator first; the rendezvous links the two on ur_ff.connect().
     leader.connect()
     robot.connect()
 
@@ -199,7 +200,7 @@ def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, r
         hand.join()
         leader.disconnect()
         robot.disconnect()
-    assert attach_connected_leaders(robot, stream=False) == 0  # a disconnected leader is not linked
+    assert leader not in rendezvous.teleoperators() and robot not in rendezvous.robots()  # both left
     moved = np.linalg.norm(target[:3] - np.array(UR_START_POSE[:3]))
     assert moved > 0.03  # the leader's motion reached the robot's target
     assert np.linalg.norm(observed[:3] - target[:3]) < 0.1 * moved
