@@ -9,6 +9,6 @@ __version__ = "0.1.0"
 
 # Registration by import (the order is irrelevant): processor steps, robot, env, teleoperators.
 from lerobot_ff import processors  # noqa: E402,F401
+from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
 from lerobot_ff.robots import ur_ff  # noqa: E402,F401
-from lerobot_ff.sim import env  # noqa: E402,F401
 from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401

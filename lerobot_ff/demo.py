@@ -159,8 +159,8 @@ def record_config(root: Path, size: DemoSize):
     from lerobot.configs.dataset import DatasetRecordConfig
     from lerobot.scripts.lerobot_record import RecordConfig
 
+    from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
     from lerobot_ff.robots.ur_ff import UrFfConfig
-    from lerobot_ff.sim.env import TASK_DESCRIPTION
     from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
     return RecordConfig(

@@ -1,5 +1,7 @@
 """The cube-in-hole task as a gymnasium env and a LeRobot ``EnvConfig`` (type ``ff_cube_in_hole``).
 
+A layer above the robot: the env runs a ``ur_ff`` robot, whose MuJoCo backend is the simulation.
+
 ``lerobot-eval --env.type=ff_cube_in_hole`` builds :class:`FfCubeInHoleEnv`, whose ``create_envs``
 (LeRobot 0.6.1's default) ``gym.make``\\ s the gymnasium id ``lerobot_ff/CubeInHole-v0``, registered
 when this module is imported (``import lerobot_ff`` does). Each env runs a ``ur_ff`` robot on the
@@ -28,6 +30,7 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
 GYM_NAMESPACE = "lerobot_ff"
 TASK = "CubeInHole-v0"
@@ -57,8 +60,6 @@ class CubeInHoleEnv(gym.Env):
         camera_height: int = 480,
         render_mode: str | None = "rgb_array",
     ):
-        from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
-
         if reference_mode not in REFERENCE_MODES:
             raise ValueError(f"reference_mode must be one of {REFERENCE_MODES}, got {reference_mode!r}")
         unknown = [name for name in cameras if name not in CAMERAS]

@@ -1,4 +1,5 @@
-"""MuJoCo simulation of the paper's cube-in-hole task: MJCF assets, scene, driver, env.
+"""MuJoCo simulation of the paper's cube-in-hole task: MJCF assets, scene, and the driver below the
+``ur_ff`` robot (the gym env that runs the robot is :mod:`lerobot_ff.envs.cube_in_hole`).
 
-Nothing here is imported by ``import lerobot_ff`` except registrations that do not load MuJoCo.
+``import lerobot_ff`` does not import this package's driver, so MuJoCo loads only when used.
 """

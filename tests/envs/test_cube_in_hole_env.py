@@ -13,7 +13,7 @@ pytest.importorskip("mujoco")
 from lerobot.envs.factory import make_env, make_env_config  # noqa: E402
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation  # noqa: E402
 
-from lerobot_ff.sim.env import CubeInHoleEnv  # noqa: E402
+from lerobot_ff.envs.cube_in_hole import CubeInHoleEnv  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted.planner import Perception  # noqa: E402
 
