@@ -21,7 +21,7 @@ from lerobot_ff.control.driver import Driver, Gripper, RobotState, check_state
 from lerobot_ff.control.safety import SafetyLayer, SafetyStop
 from lerobot_ff.control.telemetry import TelemetryLog
 from lerobot_ff.control.wrench import WrenchConditioner
-from lerobot_ff.trajectory.reference import Reference
+from lerobot_ff.trajectory.reference import Accepted, Reference
 
 logger = logging.getLogger(__name__)
 
@@ -132,6 +132,17 @@ class ControlLoop:
         """A new target / control point / device sample (6,) received at time t (s, driver clock)."""
         with self.lock:
             self.reference.update(t, pose)
+
+    def offer_reference(self, t: float, pose: np.ndarray) -> Accepted:
+        """An action's target / control point (6,) at time t (s, driver clock), stored as the reference
+        decides between two ticks (a tick may be about to use the newest point); what it did."""
+        with self.lock:
+            return self.reference.offer(t, pose)
+
+    def reference_rest_time(self) -> float:
+        """s (driver clock) from which the reference rests at its last target, until the next update."""
+        with self.lock:
+            return self.reference.rest_time
 
     def reset_reference(self, t: float, pose: np.ndarray | None = None) -> None:
         """Restart the reference at rest at time t (s) (after a pause in actions), at ``pose`` (6,)

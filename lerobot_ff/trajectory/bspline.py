@@ -54,6 +54,12 @@ def cubic_basis_d3(u) -> np.ndarray:
 
 _BASES = (cubic_basis, cubic_basis_d1, cubic_basis_d2, cubic_basis_d3)
 
+# Knots: a time this close below a knot (in knot spacings) counts as on it. Clocks are float sums
+# of control periods, so a time meant to fall on knot i can read a few ulp before it (one in 3,000
+# did at 500 Hz, 1e-13 knots early); 1e-4 knots is far above that over hours of 500 Hz ticks and
+# far below any real timing (0.2 us at 500 Hz knots).
+KNOT_TOLERANCE = 1e-4
+
 
 def _check_spacing(h: float) -> float:
     h = float(h)
@@ -163,6 +169,10 @@ class StreamingBSpline:
     curve sampled so far is unchanged and stays C2; points arriving faster than the knots can then
     take one knot each, the latest winning.
 
+    Bookkeeping is in integer knot indices: :meth:`knot_index` puts a time on the knot grid (a time
+    within ``KNOT_TOLERANCE`` before a knot counts as on it), the samples record the highest knot
+    interval they reached, and :attr:`rest_time` is where the curve comes to rest.
+
     Hot path: the last ``lookahead + 6`` points live in a ring buffer (a segment needing an older
     point raises ``ValueError``); a segment's power-basis coefficients are computed once, so a
     sample is one small matrix product whose ``(3, dim)`` result the caller owns
@@ -195,7 +205,7 @@ class StreamingBSpline:
         self.t0: float | None = None
         self.last_index = -1
         self.num_clipped = 0
-        self._latest_segment = -math.inf  # highest segment sampled since reset
+        self._latest_sampled: int | None = None  # highest knot interval sampled since reset
 
     def reset(self, point, t0: float) -> None:
         """Start a new curve at rest at ``point`` ``(dim,)`` with knot 0 at ``t0`` (s)."""
@@ -207,7 +217,7 @@ class StreamingBSpline:
         self.last_index = self.lookahead - 1
         self.num_clipped = 0
         self._cached_segment = None
-        self._latest_segment = -math.inf
+        self._latest_sampled = None
 
     def push(self, point) -> np.ndarray:
         """Append the next control point ``(dim,)``; returns the point stored (after clipping)."""
@@ -224,10 +234,29 @@ class StreamingBSpline:
         self._ring[self.last_index % self._capacity] = point
         return point.copy()
 
+    def knot_index(self, t: float) -> int:
+        """Index ``i`` of the knot interval ``[t_i, t_{i+1})`` holding ``t`` (s), counting a time within
+        ``KNOT_TOLERANCE`` knots before a knot as on it (see the module constant)."""
+        if self.t0 is None:
+            raise RuntimeError("StreamingBSpline.knot_index() before reset(point, t0)")
+        return math.floor((t - self.t0) / self.h + KNOT_TOLERANCE)
+
+    @property
+    def rest_time(self) -> float:
+        """Time (s) from which the curve rests at the newest point ``P_last``: the knot of
+        ``P_{last + 1}``, from where every segment's points are padded with it (``t0`` while only
+        ``reset``'s points are there)."""
+        if self.t0 is None:
+            raise RuntimeError("StreamingBSpline.rest_time before reset(point, t0)")
+        if self.last_index < self.lookahead:
+            return self.t0
+        return self.t0 + (self.last_index + 1) * self.h
+
     @property
     def can_replace_last(self) -> bool:
         """Whether the newest point was pushed (not set by ``reset``) and no sample has used it yet."""
-        return self.last_index >= self.lookahead and self.last_index > self._latest_segment + 2
+        latest = self._latest_sampled
+        return self.last_index >= self.lookahead and (latest is None or self.last_index > latest + 2)
 
     def replace_last(self, point) -> np.ndarray:
         """Replace the newest point by ``point`` ``(dim,)`` (clipped against the one before it, like
@@ -242,7 +271,7 @@ class StreamingBSpline:
                 + (
                     "reset set it, no point has been pushed since"
                     if self.last_index < self.lookahead
-                    else f"segment {self._latest_segment} has been sampled and uses it"
+                    else f"segment {self._latest_sampled} has been sampled and uses it"
                 )
             )
         self.last_index -= 1  # the unused newest point's slot is written again by push
@@ -288,8 +317,10 @@ class StreamingBSpline:
             slots = [self._slot(j) for j in range(i - 1, i + 3)]
             np.dot(_POWER_FROM_POINTS, self._ring[slots], out=self._coefficients)
             self._cached_segment = key
-            if i > self._latest_segment:
-                self._latest_segment = i
+        # The knot interval reached, on the knot grid of knot_index (may be i + 1 at u = 1 - 1e-13).
+        reached = math.floor(s + KNOT_TOLERANCE)
+        if self._latest_sampled is None or reached > self._latest_sampled:
+            self._latest_sampled = reached
         u = s - i
         h = self.h
         powers = self._powers_view

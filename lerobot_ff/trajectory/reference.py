@@ -2,9 +2,11 @@
 
 ``x_d`` is a pose ``[x, y, z, rx, ry, rz]`` (m, rotation vector in rad), ``xd_d`` a twist
 ``[v; w]`` (m/s, rad/s, base frame) and ``xdd_d`` its derivative (m/s^2, rad/s^2). ``update`` takes
-a target pose, a B-spline control point or a device sample, depending on the mode. ``sample`` is
-called at the control rate (500 Hz): it uses no scipy ``Rotation`` and returns fresh arrays that
-the caller may keep or modify.
+a target pose, a B-spline control point or a device sample, depending on the mode; ``offer`` is
+what a robot's actions go through: the mode decides what it stores (:class:`Accepted`: in spline
+mode a point arriving before the curve has used the newest one replaces it). ``rest_time`` says
+when the reference comes to rest at its last target. ``sample`` is called at the control rate
+(500 Hz): it uses no scipy ``Rotation`` and returns fresh arrays that the caller may keep or modify.
 
 Bad input (wrong shape, non-finite values) raises ``ValueError`` and leaves the reference as it was.
 """
@@ -12,6 +14,7 @@ Bad input (wrong shape, non-finite values) raises ``ValueError`` and leaves the 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -26,6 +29,16 @@ from lerobot_ff.trajectory.so3 import (
 )
 
 MODES = ("position", "finite_difference", "spline", "stream")
+INTERPOLATIONS = ("hold", "linear")  # finite_difference
+
+
+@dataclass(frozen=True)
+class Accepted:
+    """What :meth:`Reference.offer` did with a target."""
+
+    pose: np.ndarray  # (6,) what the reference follows: spline: the control point stored; else the pose given
+    replaced: bool = False  # spline: it replaced the newest control point (faster than the knots)
+    restarted: bool = False  # spline: the curve had come to rest; its knot grid restarted there first
 
 
 @runtime_checkable
@@ -38,12 +51,19 @@ class Reference(Protocol):
     def update(self, t: float, pose: np.ndarray) -> None:
         """A new target / control point / device sample ``(6,)`` received at time ``t`` (s)."""
 
+    def offer(self, t: float, pose: np.ndarray) -> Accepted:
+        """A robot's action ``pose`` (6,) at time ``t`` (s): stored as the mode decides; what it did."""
+
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``x_d`` (6,) pose, ``xd_d`` (6,) twist, ``xdd_d`` (6,) acceleration at time ``t`` (s)."""
 
     @property
     def last_update_time(self) -> float | None:
         """Time (s) of the last ``update``; None after ``reset`` until the first one."""
+
+    @property
+    def rest_time(self) -> float:
+        """Time (s) from which ``sample`` rests at the last target (zero twist) until the next update."""
 
 
 def _check_pose(pose) -> np.ndarray:
@@ -76,13 +96,27 @@ def _unwrap_against(pose: np.ndarray, previous: np.ndarray) -> np.ndarray:
 
 
 class _ReferenceBase:
-    """``last_update_time`` bookkeeping shared by the modes below."""
+    """What the modes below share: ``last_update_time`` and ``rest_time`` bookkeeping and ``offer``.
+
+    ``rest_time`` is the last reset or update time plus :attr:`_motion_after_update_s`."""
 
     _last_update_time: float | None = None
+    _last_change_time = -math.inf  # s: the last reset or update
+    _motion_after_update_s = 0.0  # s the reference moves after an update
 
     @property
     def last_update_time(self) -> float | None:
         return self._last_update_time
+
+    @property
+    def rest_time(self) -> float:
+        return self._last_change_time + self._motion_after_update_s
+
+    def offer(self, t: float, pose) -> Accepted:
+        """Stored as an update (only spline mode decides otherwise); returns the pose given."""
+        pose = _check_pose(pose)
+        self.update(t, pose)
+        return Accepted(pose)
 
 
 class PositionReference(_ReferenceBase):
@@ -94,11 +128,12 @@ class PositionReference(_ReferenceBase):
     def reset(self, pose, t: float) -> None:
         self._pose = _check_pose(pose)
         self._last_update_time = None
+        self._last_change_time = float(t)
 
     def update(self, t: float, pose) -> None:
         pose, t = _check_pose(pose), _check_time(t)
         self._pose = _unwrap_against(pose, self._pose)
-        self._last_update_time = t
+        self._last_update_time = self._last_change_time = t
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self._pose.copy(), np.zeros(6), np.zeros(6)
@@ -115,9 +150,9 @@ class FiniteDifferenceReference(_ReferenceBase):
     """
 
     def __init__(self, period_s: float, interpolation: Literal["hold", "linear"] = "hold"):
-        if interpolation not in ("hold", "linear"):
+        if interpolation not in INTERPOLATIONS:
             raise ValueError(f"interpolation must be 'hold' or 'linear', got {interpolation!r}")
-        self.period_s = _check_period(period_s)
+        self.period_s = self._motion_after_update_s = _check_period(period_s)
         self.interpolation = interpolation
         self._previous = np.zeros(6)
         self._target = np.zeros(6)
@@ -128,6 +163,7 @@ class FiniteDifferenceReference(_ReferenceBase):
         self._previous, self._target = pose, pose.copy()
         self._velocity[:] = 0.0
         self._last_update_time = None
+        self._last_change_time = float(t) - self.period_s  # at rest from t
 
     def update(self, t: float, pose) -> None:
         pose, t = _check_pose(pose), _check_time(t)
@@ -137,7 +173,7 @@ class FiniteDifferenceReference(_ReferenceBase):
         self._velocity[3:] = rotvec_difference_floats(target[3:], previous[3:])
         self._velocity[3:] /= self.period_s
         self._previous, self._target = previous, target
-        self._last_update_time = t
+        self._last_update_time = self._last_change_time = t
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._last_update_time is None:
@@ -177,6 +213,10 @@ class SplineReference(_ReferenceBase):
         self.spline = StreamingBSpline(self.period_s, 6, lookahead=lookahead, max_point_step=max_point_step)
         self._last_point = np.zeros(6)
 
+    @property
+    def rest_time(self) -> float:
+        return self.spline.rest_time
+
     def reset(self, pose, t: float) -> None:
         pose, t = _check_pose(pose), _check_time(t)
         self.spline.reset(pose, t)
@@ -195,6 +235,23 @@ class SplineReference(_ReferenceBase):
         previous = self.spline.point(self.spline.last_index - 1)
         self._last_point = self.spline.replace_last(_unwrap_against(pose, previous))
         self._last_update_time = t
+
+    def offer(self, t: float, pose) -> Accepted:
+        """One control point per knot: a point arriving before the curve has used the newest one
+        replaces it (the curve stays C2, the latest pose wins), any other is appended. If the curve
+        had come to rest before ``t``'s knot interval, the knot grid first restarts at rest there, at
+        ``t``. Returns the point stored (clipped by ``max_point_step``, unwrapped)."""
+        pose, t = _check_pose(pose), _check_time(t)
+        spline = self.spline
+        restarted = spline.last_index < spline.knot_index(t) - 1
+        if restarted:
+            self.reset(self.sample(t)[0], t)
+        replaced = spline.can_replace_last
+        if replaced:
+            self.replace_last(t, pose)
+        else:
+            self.update(t, pose)
+        return Accepted(spline.point(spline.last_index), replaced, restarted)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         values = self.spline.sample_array(t)  # rows: pose, rotvec rates, rotvec accelerations
@@ -220,7 +277,7 @@ class StreamReference(_ReferenceBase):
 
     def __init__(self, cutoff_hz: float | None = None, max_gap_s: float = 0.1):
         self.differentiator = StreamDifferentiator(cutoff_hz, dim=6, max_gap_s=max_gap_s)
-        self.max_gap_s = self.differentiator.max_gap_s
+        self.max_gap_s = self._motion_after_update_s = self.differentiator.max_gap_s
         self._pose = np.zeros(6)
         self._velocity = np.zeros(6)
 
@@ -229,13 +286,14 @@ class StreamReference(_ReferenceBase):
         self._velocity[:] = 0.0
         self.differentiator.reset()
         self._last_update_time = None
+        self._last_change_time = float(t) - self.max_gap_s  # at rest from t
 
     def update(self, t: float, pose) -> None:
         pose, t = _check_pose(pose), _check_time(t)
         pose = _unwrap_against(pose, self._pose)
         self._velocity = self.differentiator.update(t, pose)
         self._pose = pose
-        self._last_update_time = t
+        self._last_update_time = self._last_change_time = t
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         stale = self._last_update_time is None or t - self._last_update_time > self.max_gap_s

@@ -111,3 +111,26 @@ def test_observed_rotation_vectors_stay_continuous_through_pi(tmp_path):
     )
     assert np.max(np.linalg.norm(np.diff(raw_rotvecs, axis=0), axis=1)) > 3.0  # the raw poses do flip
     assert np.max(np.linalg.norm(np.diff(rotvecs, axis=0), axis=1)) < 0.2
+
+
+def test_lock_step_spline_at_500_hz_appends_every_control_point(tmp_path, caplog):
+    """One action per control tick (action_fps = control rate): each of 3,000 control points is a knot
+    of its own. The float driver clock used to put 1 in 3,000 a hair before its knot, where it
+    replaced its predecessor instead (issue 11 point 6)."""
+    robot = make(tmp_path, reference_mode="spline", action_fps=500.0, sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    try:
+        start = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        stored = []
+        with caplog.at_level("WARNING"):
+            for k in range(3000):  # 6 s: a slow 2 cm sway in x
+                target = start.copy()
+                target[0] += 0.02 * np.sin(2 * np.pi * k / 3000)
+                accepted = robot.send_action(dict(zip(POSE_KEYS, target.tolist(), strict=True)))
+                stored.append([accepted[key] for key in POSE_KEYS])
+        spline = robot.loop.reference.spline
+        assert spline.last_index == spline.lookahead - 1 + 3000  # every point appended, none replaced
+        assert not [r for r in caplog.records if "arrive faster than action_fps" in r.getMessage()]
+        np.testing.assert_allclose(spline.point(spline.last_index), stored[-1])
+    finally:
+        robot.disconnect()

@@ -10,6 +10,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
 from lerobot_ff.trajectory import SplineReference, StreamingBSpline
+from lerobot_ff.trajectory.bspline import KNOT_TOLERANCE
 from tests.trajectory.test_bspline import received_so_far
 
 H = 0.1  # s, knot spacing
@@ -55,7 +56,7 @@ def test_a_replaced_point_acts_as_if_it_had_been_pushed_instead(operations, look
                 np.testing.assert_allclose(got, want, atol=1e-9 * 6.0 / H**nu)
             # The times a replacement must leave alone, as far back as the ring buffer reaches.
             sampled = [time for time in sampled if time >= t - H] + [t]
-            latest_segment = max(latest_segment, math.floor(t / H))
+            latest_segment = max(latest_segment, math.floor(t / H + KNOT_TOLERANCE))
 
 
 def test_replace_refuses_reset_points_and_points_in_use_and_changes_nothing():
@@ -130,16 +131,17 @@ def test_a_50_hz_stream_on_slower_knots_is_one_c2_curve_through_the_latest_point
         if tick % 10 == 0 and len(sent) < 150:  # every 20 ms for 3 s, linear from start to goal
             pose = start + (goal - start) * (len(sent) + 1) / 150
             sent.append(pose)
-            if reference.spline.can_replace_last:
-                reference.replace_last(t, pose)
-                kept[-1] = pose
+            accepted = reference.offer(t, pose)  # the point stored: the pose, unwrapped
+            if accepted.replaced:
+                kept[-1] = accepted.pose
             else:
-                reference.update(t, pose)
-                kept.append(pose)
+                kept.append(accepted.pose)
+            np.testing.assert_allclose(accepted.pose, pose, rtol=0, atol=1e-15)
+            assert not accepted.restarted
             assert reference.spline.last_index <= math.floor(t / h) + 3  # at most one point ahead
         samples.append((t, reference.sample(t)))
     assert len(kept) == pytest.approx(3.0 / h, abs=2)  # one point per knot
-    np.testing.assert_array_equal(kept[-1], goal)
+    np.testing.assert_allclose(kept[-1], goal, rtol=0, atol=1e-15)
     batch = received_so_far(start, np.array(kept), 0.0, h, 2)
     times = np.array([t for t, _ in samples])
     poses, twists, accelerations = (np.array([s[k] for _, s in samples]) for k in range(3))
@@ -155,3 +157,44 @@ def test_a_50_hz_stream_on_slower_knots_is_one_c2_curve_through_the_latest_point
     # apart at 15 Hz (1 or 2 at 30 Hz), so it ripples: 0.90-1.13x at 15 Hz, 0.75-1.20x at 30 Hz.
     assert np.mean(moving) == pytest.approx(speed, rel=0.01)
     np.testing.assert_allclose(moving, speed, rtol=0.3)
+
+
+def test_one_point_per_knot_on_a_float_clock_is_appended_every_time():
+    """Knots at the control rate (500 Hz), the clock a float sum of 2 ms periods as a driver's is, one
+    offer and one sample per tick: all 3,000 points are appended (a time a few ulp before its knot
+    is on the knot)."""
+    dt = 0.002
+    reference = SplineReference(dt)
+    t = 1.0
+    reference.reset(np.zeros(6), t)
+    for k in range(3000):
+        accepted = reference.offer(t, np.full(6, 1e-4 * k))
+        assert not accepted.replaced and not accepted.restarted, f"point {k}"
+        reference.sample(t)
+        t += dt
+    assert reference.spline.last_index == reference.spline.lookahead - 1 + 3000
+
+
+def test_knot_index_counts_a_time_a_hair_before_a_knot_as_on_it():
+    stream = StreamingBSpline(H, 1)
+    stream.reset(np.zeros(1), 2.0)
+    assert stream.knot_index(2.0 + 3 * H) == 3
+    assert stream.knot_index(2.0 + 3 * H - 1e-12) == 3  # float rounding
+    assert stream.knot_index(2.0 + 3 * H - 1e-3 * H) == 2  # a real time before the knot
+    assert stream.knot_index(2.0 - 0.5 * H) == -1
+
+
+def test_offer_restarts_the_knot_grid_once_the_curve_has_come_to_rest():
+    reference = SplineReference(H)
+    reference.reset(np.zeros(6), 0.0)
+    first = reference.offer(0.0, np.full(6, 0.01))
+    assert not (first.replaced or first.restarted) and reference.spline.last_index == 2
+    assert reference.rest_time == pytest.approx(3 * H)  # the knot of P_3: padded with P_2 from there
+    late = 4 * H + 0.01  # a whole knot after the curve came to rest at P_2
+    rest_pose = reference.sample(late)[0]
+    np.testing.assert_allclose(rest_pose, 0.01)
+    again = reference.offer(late, np.full(6, 0.02))
+    assert again.restarted and not again.replaced
+    assert reference.spline.t0 == late and reference.spline.last_index == 2
+    np.testing.assert_allclose(reference.spline.point(1), rest_pose)  # restarted at rest where it was
+    np.testing.assert_allclose(reference.sample(late)[1], 0.0, atol=1e-12)

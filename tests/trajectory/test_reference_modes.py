@@ -177,3 +177,28 @@ def test_bad_updates_raise_and_change_nothing(mode):
     # Returned arrays belong to the caller.
     after[0][:] = 1e3
     np.testing.assert_array_equal(reference.sample(0.15)[0], before[0])
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_rest_time_is_when_the_reference_stops_moving(mode):
+    """After reset the reference rests at once; after an update it moves until ``rest_time`` (a
+    finite difference for one period, a spline until its last point's padding, a stream for its
+    gap timeout; a position step not at all) and is at rest with zero twist from then on."""
+    period = 0.1
+    reference = make_reference(mode, period_s=period, interpolation="linear")
+    reference.reset(START, 1.0)
+    assert reference.rest_time <= 1.0
+    target = START.copy()
+    target[:3] += 0.05
+    reference.offer(1.01, START)  # a stream differentiates two samples
+    accepted = reference.offer(1.02, target)
+    np.testing.assert_array_equal(accepted.pose, target)
+    assert accepted.replaced == (mode == "spline") and not accepted.restarted  # two points in one knot
+    rest = reference.rest_time
+    expected = {"position": 1.02, "finite_difference": 1.12, "spline": 1.0 + 3 * period, "stream": 1.12}
+    assert rest == pytest.approx(expected[mode])
+    pose, twist, _ = reference.sample(rest + 1e-6)
+    np.testing.assert_allclose(twist, 0.0, atol=1e-9)
+    np.testing.assert_allclose(pose, target, atol=1e-9)
+    if mode != "position":
+        assert np.linalg.norm(reference.sample((1.02 + rest) / 2)[1]) > 0.01  # moving before

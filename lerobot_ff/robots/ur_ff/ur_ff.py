@@ -70,6 +70,7 @@ logger = logging.getLogger(__name__)
 
 MAX_ROTVEC_NORM = 100.0  # rad: larger rotation vectors are nonsense (UR reports |r| <= pi)
 BIAS_TICKS = 25  # control ticks averaged into the wrench bias at connect (50 ms at 500 Hz)
+REST_WAIT_MARGIN_S = 0.05  # s of wall clock a disconnect waits beyond the reference's rest time
 
 
 def safety_limits(config: UrFfConfig) -> SafetyLimits:
@@ -276,7 +277,7 @@ class UrFf(Robot):
         rendezvous.leave(self)  # no more teleoperators or dataset events
         try:
             if self.runner is not None:
-                self._let_spline_come_to_rest()
+                self._let_reference_come_to_rest()
                 self.runner.stop()
             self.episodes.stop()
         finally:
@@ -289,15 +290,16 @@ class UrFf(Robot):
             self.loop = self.runner = self.episodes = None
             logger.info("%s disconnected.", self)
 
-    def _let_spline_come_to_rest(self) -> None:
-        """Real-time spline mode: the control thread runs on until the curve has reached its last
-        control point (at most lookahead + 2 knots), so the robot stops where the last action asked
-        (lerobot-rollout disconnects 20 ms after its last pose home; the curve trails it by 1-2 knots)."""
-        if self.config.reference_mode != "spline" or not self.runner.running:
+    def _let_reference_come_to_rest(self) -> None:
+        """Real time: the control thread runs on until the reference has come to rest at its last
+        target, so the robot stops where the last action asked (lerobot-rollout disconnects 20 ms
+        after its last pose home; a spline trails it by 1-2 knots and rests lookahead + 2 knots after
+        its last point, a linear finite difference one action period after its last target)."""
+        if not self.runner.running:
             return
-        spline = self.loop.reference.spline
-        at_rest = spline.t0 + (spline.last_index + 1) * spline.h  # s: from then on every point is the last
-        deadline = time.monotonic() + (spline.lookahead + 3) * spline.h  # s, wall clock
+        at_rest = self.loop.reference_rest_time()  # s, driver clock
+        # Twice the wait on the wall clock: a late control thread (a loaded machine) still gets there.
+        deadline = time.monotonic() + 2.0 * max(at_rest - self.driver.now(), 0.0) + REST_WAIT_MARGIN_S
         while self.runner.running and self.driver.now() < at_rest and time.monotonic() < deadline:
             time.sleep(self.loop.dt)
 
@@ -405,42 +407,25 @@ class UrFf(Robot):
         return pose
 
     def _update_pose_reference(self, pose: np.ndarray) -> np.ndarray:
-        """Feed one target / control point; restart the reference at its current pose after a pause."""
+        """Offer one target / control point; restart the reference at its current pose after a pause.
+        Returns what the reference follows (spline mode: the point stored)."""
         loop, t = self.loop, self.driver.now()
         last = loop.reference.last_update_time
         timeout = self.limits.stale_timeout_s
-        paused = last is None or (timeout is not None and t - last > timeout)
-        if self.config.reference_mode == "spline":
-            return self._update_spline(t, pose, paused)
-        if paused:
-            loop.reset_reference(t)
-        loop.update_reference(t, pose)
-        return pose
-
-    def _update_spline(self, t: float, pose: np.ndarray, paused: bool) -> np.ndarray:
-        """One control point per knot: a point arriving before the curve has used the newest one
-        replaces it (the curve stays C2, the latest pose wins); returns the point stored."""
-        loop, reference = self.loop, self.loop.reference
-        spline = reference.spline
-        if paused or spline.last_index < math.floor((t - spline.t0) / spline.h) - 1:
-            # A pause, or the curve has come to rest at its last point: restart the knot grid there, now.
+        if last is None or (timeout is not None and t - last > timeout):
             loop.reset_reference(t)
             self._coalescing = False
-        with loop.lock:  # decide and store between two ticks: a tick may start using the newest point
-            replace = spline.can_replace_last
-            if replace:
-                reference.replace_last(t, pose)
-            else:
-                reference.update(t, pose)
-            stored = spline.point(spline.last_index)
-        if replace and not self._coalescing:
+        accepted = loop.offer_reference(t, pose)
+        if accepted.restarted:
+            self._coalescing = False
+        if accepted.replaced and not self._coalescing:
             logger.warning(
                 "spline mode: control points arrive faster than action_fps = %g Hz: each knot takes the "
                 "latest (lerobot-rollout returning home sends 50 Hz; a policy should send one per knot)",
                 self.config.action_fps,
             )
-        self._coalescing = self._coalescing or replace
-        return stored
+        self._coalescing = self._coalescing or accepted.replaced
+        return accepted.pose
 
     # --- telemetry episodes (scripts; a recorded dataset delimits its own) ------------------------
 
