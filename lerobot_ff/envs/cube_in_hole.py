@@ -31,10 +31,10 @@ from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+from lerobot_ff.sim.scene import CAMERAS
 
 GYM_NAMESPACE = "lerobot_ff"
 TASK = "CubeInHole-v0"
-CAMERAS = ("front", "wrist")
 REFERENCE_MODES = ("position", "finite_difference", "spline")
 TASK_DESCRIPTION = "Pick up the cube and insert it into the square hole of the fixture."
 ROTVEC_BOUND = 2 * math.pi  # rad: action bound on rotation-vector components (unwrapped control points)

@@ -23,6 +23,8 @@ ASSETS_DIR = Path(__file__).parent / "assets"
 ROBOT_XML = ASSETS_DIR / "ur5e.xml"
 SCENE_XML = ASSETS_DIR / "cube_in_hole.xml"
 
+CAMERAS = ("front", "wrist")  # the scene's cameras (MJCF names)
+
 ARM_JOINTS = (
     "shoulder_pan_joint",
     "shoulder_lift_joint",
