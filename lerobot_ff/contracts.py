@@ -1,8 +1,10 @@
-"""The contracts every layer shares: action/observation keys and the files lerobot-ff writes beside a
-dataset (docs/ARCHITECTURE.md). The bottom layer: it imports nothing of lerobot_ff or LeRobot."""
+"""The contracts every layer shares: action/observation keys, the files lerobot-ff writes beside a
+dataset (docs/ARCHITECTURE.md) and the LeRobot release whose internals it wraps. The bottom layer:
+it imports nothing of lerobot_ff or LeRobot."""
 
 from __future__ import annotations
 
+from importlib import metadata
 from pathlib import Path
 
 # --- action and observation keys ------------------------------------------------------------------
@@ -46,3 +48,21 @@ def telemetry_path(root: str | Path, episode_index: int) -> Path:
 
 PROVENANCE_PATH = "meta/lerobot_ff.json"
 """A converted dataset's provenance sidecar, relative to the dataset root."""
+
+
+# --- the LeRobot release ----------------------------------------------------------------------------
+
+LEROBOT_VERSION = "0.6.1"
+"""The LeRobot release lerobot-ff is built on (pinned in pyproject.toml). What wraps LeRobot's
+internals checks it (:func:`require_lerobot_version`) and pins the wrapped signatures in a test."""
+
+
+def require_lerobot_version(what: str) -> None:
+    """RuntimeError naming ``what`` unless the installed LeRobot is :data:`LEROBOT_VERSION`."""
+    installed = metadata.version("lerobot")
+    if installed != LEROBOT_VERSION:
+        raise RuntimeError(
+            f"lerobot-ff {what} wraps internals of LeRobot {LEROBOT_VERSION}, and LeRobot {installed} is "
+            f"installed: install lerobot=={LEROBOT_VERSION} (pyproject.toml pins it), or port the wrapper "
+            "and its pinned signatures (tests) to the new release"
+        )

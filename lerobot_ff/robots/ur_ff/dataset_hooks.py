@@ -1,32 +1,47 @@
-"""The dataset tells the robot where episodes are: thin wrappers around ``LeRobotDataset``'s
-``add_frame``, ``save_episode`` and ``clear_episode_buffer`` that notify every connected robot.
+"""The dataset tells the robot where episodes are: thin wrappers around three ``LeRobotDataset``
+methods that notify every connected robot.
 
 Stock ``lerobot-record`` (and ``lerobot-rollout``'s recording strategies) never tell a robot that
-an episode starts, ends or is re-recorded; the dataset knows. :func:`install` wraps the three
-methods (once per process, idempotently); each wrapper then notifies the episode telemetry
-(``robot.episodes``, a :class:`DatasetListener`) of every robot connected in this process
+an episode starts, ends or is re-recorded; the dataset knows. This module is the one place that
+patches LeRobot for it. :func:`install` (``UrFf.connect()`` calls it; once per process,
+idempotent) replaces ``add_frame``, ``save_episode`` and ``clear_episode_buffer`` on the
+``LeRobotDataset`` class by wrappers that call the original first (its result or exception passes
+through untouched) and then notify the episode telemetry (``robot.episodes``, a
+:class:`DatasetListener`) of every robot connected in this process
 (:func:`lerobot_ff.rendezvous.robots`):
 
     frame_added(dataset)             after a frame was added to the episode buffer
     episode_saved(dataset, index)    after the buffered episode was saved as episode ``index``
     episode_cleared(dataset)         after the buffered episode was discarded (re-record)
 
-Each wrapper calls the original first; its result or exception passes through untouched, and a
-listener that fails is logged with the cause, never raised into the dataset's caller.
+A listener that fails is logged with the cause, never raised into the dataset's caller. The
+wrappers read ``dataset.meta.total_episodes``, ``dataset.fps`` and ``dataset.root`` besides.
+
+Pinned: :func:`install` refuses (RuntimeError, before anything is patched) a LeRobot other than
+:data:`lerobot_ff.contracts.LEROBOT_VERSION` and wrapped methods whose signatures differ from
+:data:`WRAPPED_SIGNATURES`; tests/robots/test_dataset_hooks.py checks them against the installed
+LeRobot, so an upgrade fails loudly instead of losing telemetry quietly.
 """
 
 from __future__ import annotations
 
 import functools
+import inspect
 import logging
 import threading
 from typing import Protocol, runtime_checkable
 
 from lerobot_ff import rendezvous
+from lerobot_ff.contracts import require_lerobot_version
 
 logger = logging.getLogger(__name__)
 
 HOOK_MARK = "__lerobot_ff_hook__"  # set on a wrapper: a method carrying it is never wrapped again
+WRAPPED_SIGNATURES = {  # LeRobot 0.6.1's, as inspect.signature prints them
+    "add_frame": "(self, frame: dict) -> None",
+    "save_episode": "(self, episode_data: dict | None = None, parallel_encoding: bool = True) -> None",
+    "clear_episode_buffer": "(self, delete_images: bool = True) -> None",
+}
 
 _lock = threading.Lock()  # guards the installation
 
@@ -43,20 +58,39 @@ class DatasetListener(Protocol):
 
 
 def install() -> None:
-    """Wrap ``LeRobotDataset.add_frame``, ``save_episode`` and ``clear_episode_buffer`` (idempotent)."""
+    """Wrap ``LeRobotDataset.add_frame``, ``save_episode`` and ``clear_episode_buffer`` (idempotent);
+    RuntimeError, with nothing patched, on another LeRobot or another signature of them."""
+    # Imported here, not at the top: LeRobot's dataset module (pyarrow, HF datasets, video codecs)
+    # added 2.2-2.8 s to a 33-44 s `import lerobot_ff` (measured at load average 11, ~7 %), and only a
+    # recording needs it, which has imported it by then.
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    require_lerobot_version("telemetry episodes (robots/ur_ff/dataset_hooks.py)")
+    wrappers = {
+        "add_frame": _wrap_add_frame,
+        "save_episode": _wrap_save_episode,
+        "clear_episode_buffer": _wrap_clear_episode_buffer,
+    }
     with _lock:
-        for name, wrap in (
-            ("add_frame", _wrap_add_frame),
-            ("save_episode", _wrap_save_episode),
-            ("clear_episode_buffer", _wrap_clear_episode_buffer),
-        ):
-            method = getattr(LeRobotDataset, name)
-            if not getattr(method, HOOK_MARK, False):
-                wrapper = functools.wraps(method)(wrap(method))
+        originals = {name: _original(LeRobotDataset, name) for name in WRAPPED_SIGNATURES}
+        for name, method in originals.items():
+            signature = str(inspect.signature(method))
+            if signature != WRAPPED_SIGNATURES[name]:
+                raise RuntimeError(
+                    f"LeRobotDataset.{name}{signature} is not the {WRAPPED_SIGNATURES[name]} that "
+                    "lerobot-ff's telemetry hooks wrap: port robots/ur_ff/dataset_hooks.py to this LeRobot"
+                )
+        for name, method in originals.items():
+            if not getattr(getattr(LeRobotDataset, name), HOOK_MARK, False):
+                wrapper = functools.wraps(method)(wrappers[name](method))
                 setattr(wrapper, HOOK_MARK, True)
                 setattr(LeRobotDataset, name, wrapper)
+
+
+def _original(dataset_class: type, name: str):
+    """``dataset_class.<name>`` as LeRobot defines it (under our wrapper, if installed)."""
+    method = getattr(dataset_class, name)
+    return method.__wrapped__ if getattr(method, HOOK_MARK, False) else method
 
 
 def listeners() -> list[DatasetListener]:

@@ -152,6 +152,7 @@ class UrFf(Robot):
 
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
+        dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs (refuses another LeRobot)
         self.driver = self._make_driver()
         self.driver.connect()
         try:
@@ -178,7 +179,6 @@ class UrFf(Robot):
         self._observed_rotvec.reset()
         self._last_pose = self._last_gripper = None
         self.episodes = EpisodeTelemetry(self.loop, self.config.telemetry_dir)
-        dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs of connected robots
         if self._realtime:
             self.runner = RealTimeRunner(
                 self.loop, on_failure=self._on_failure, priority=self.config.control_thread_priority
