@@ -62,12 +62,12 @@ from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
 from . import dataset_hooks
+from .actions import MAX_ROTVEC_NORM, parse_action
 from .config_ur_ff import UrFfConfig
 from .episodes import EpisodeTelemetry, idle_log
 
 logger = logging.getLogger(__name__)
 
-MAX_ROTVEC_NORM = 100.0  # rad: larger rotation vectors are nonsense (UR reports |r| <= pi)
 BIAS_TICKS = 25  # control ticks averaged into the wrench bias at connect (50 ms at 500 Hz)
 
 
@@ -464,40 +464,3 @@ class UrFf(Robot):
         Returns the file written, or None without an episode or without a place to save it.
         """
         return self.episodes.end(path)
-
-
-def parse_action(action: Mapping, require_pose: bool = True) -> tuple[np.ndarray | None, float | None]:
-    """(pose (6,) or None, gripper or None) from an action dict; ValueError naming what is wrong."""
-    if not isinstance(action, Mapping):
-        raise ValueError(
-            f"an action must be a dict of {POSE_KEYS + (GRIPPER_KEY,)} -> float, got {type(action).__name__}"
-        )
-    unknown = [key for key in action if not (isinstance(key, str) and key.endswith((".pos", ".vel")))]
-    if unknown:
-        raise ValueError(
-            f"unknown action keys {unknown}; expected {list(POSE_KEYS) + [GRIPPER_KEY]} "
-            "(other '*.pos' / '*.vel' keys are ignored)"
-        )
-    missing = [key for key in POSE_KEYS if key not in action]
-    if require_pose and missing:
-        raise ValueError(
-            f"action lacks {missing}; expected all of {list(POSE_KEYS)} and optionally {GRIPPER_KEY!r}"
-        )
-    values = {}
-    for key in (*POSE_KEYS, GRIPPER_KEY):
-        if key not in action:
-            continue
-        try:
-            value = float(action[key])
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action[{key!r}] must be a number, got {action[key]!r}") from exc
-        if not math.isfinite(value):
-            raise ValueError(f"action[{key!r}] is {value}; actions must be finite")
-        values[key] = value
-    pose = None if missing else np.array([values[key] for key in POSE_KEYS])
-    if pose is not None and np.linalg.norm(pose[3:]) > MAX_ROTVEC_NORM:
-        raise ValueError(
-            f"the rotation vector {pose[3:].tolist()} has norm {np.linalg.norm(pose[3:]):.3g} rad; "
-            f"expected at most {MAX_ROTVEC_NORM} rad (axis * angle)"
-        )
-    return pose, values.get(GRIPPER_KEY)
