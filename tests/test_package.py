@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+from lerobot_ff.cli import SUBCOMMANDS
+
 EXPECTED_TYPES = {
     "robots": ["ur_ff"],
     "teleoperators": ["omy_l100", "ff_scripted"],
@@ -57,7 +59,7 @@ def test_import_does_not_load_hardware_sdks_or_mujoco():
     assert json.loads(_run_fresh(script)) == []
 
 
-@pytest.mark.parametrize("command", [[], ["bench"], ["convert"]])
+@pytest.mark.parametrize("command", [[], *([name] for name in SUBCOMMANDS)])
 def test_cli_help_explains_each_subcommand(command):
     result = subprocess.run(
         [sys.executable, "-m", "lerobot_ff.cli", *command, "--help"], capture_output=True, text=True
@@ -65,5 +67,7 @@ def test_cli_help_explains_each_subcommand(command):
     assert result.returncode == 0, result.stderr
     assert "usage: lerobot-ff" in result.stdout
     if not command:
-        for name in ("convert", "bench"):
+        for name in SUBCOMMANDS:
             assert name in result.stdout
+    else:  # its own description, not the top-level one
+        assert " ".join(SUBCOMMANDS[command[0]][1].split()[:4]) in " ".join(result.stdout.split())
