@@ -23,6 +23,8 @@ viewer is spawned.
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,6 +50,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.save is None and sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        print("lerobot-ff view: no display to open a viewer on; write a file with --save FILE.rrd")
+        return 2
     try:
         path = view_episode(args.root, args.episode, save=args.save, repo_id=args.repo_id)
     except (FileNotFoundError, ValueError) as error:

@@ -9,7 +9,7 @@ from lerobot_ff.cli import main as cli_main
 from lerobot_ff.view import read_episode_telemetry
 from tests.viz.rrd import entities, read_column, read_scalars
 
-pytestmark = pytest.mark.slow  # records a dataset in simulation (once per session)
+slow = pytest.mark.slow  # records a dataset in simulation (once per session)
 
 
 def frame_count(dataset_root, episode: int) -> int:
@@ -33,6 +33,7 @@ def blueprint_names(path) -> set[str]:
     return names
 
 
+@slow
 def test_a_recorded_episode_holds_its_frames_and_its_telemetry(sim_dataset, tmp_path, capsys):
     path = tmp_path / "episode1.rrd"
     assert cli_main(["view", str(sim_dataset.root), "--episode", "1", "--save", str(path)]) == 0
@@ -60,6 +61,7 @@ def test_a_recorded_episode_holds_its_frames_and_its_telemetry(sim_dataset, tmp_
     )
 
 
+@slow
 def test_a_converted_episode_shows_the_spline_beside_the_source_actions(sim_dataset, tmp_path):
     from lerobot_ff.datasets import read_provenance
 
@@ -79,9 +81,17 @@ def test_a_converted_episode_shows_the_spline_beside_the_source_actions(sim_data
     assert np.abs(spline[inside] - log["x_d"][inside, 0]).max() <= worst + 1e-6
 
 
+@slow
 def test_view_refuses_what_is_not_an_episode(sim_dataset, tmp_path, capsys):
     assert cli_main(["view", str(tmp_path), "--save", str(tmp_path / "x.rrd")]) == 2
     assert "no LeRobot dataset" in capsys.readouterr().out
     assert cli_main(["view", str(sim_dataset.root), "--episode", "7", "--save", str(tmp_path / "x.rrd")]) == 2
     assert "has episodes 0..1, not 7" in capsys.readouterr().out
     assert not (tmp_path / "x.rrd").exists()
+
+
+def test_view_without_a_display_asks_for_save(monkeypatch, tmp_path, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert cli_main(["view", str(tmp_path)]) == 2
+    assert "--save FILE.rrd" in capsys.readouterr().out
