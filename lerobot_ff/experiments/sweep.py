@@ -87,6 +87,10 @@ class SweepConfig:
             )
         if not self.rates_hz or not self.stiffness_n_per_m:
             raise ValueError("rates_hz and stiffness_n_per_m must each list at least one value")
+        # floats, whoever made the config (Python or Hydra): the shards' settings compare equal
+        self.rates_hz = [float(value) for value in self.rates_hz]
+        self.stiffness_n_per_m = [float(value) for value in self.stiffness_n_per_m]
+        self.mass_kg, self.timeout_s = float(self.mass_kg), float(self.timeout_s)
         if self.seeds < 1:
             raise ValueError(f"seeds must be >= 1 (episodes per condition), got {self.seeds}")
         if self.seeds_per_shard is not None and self.seeds_per_shard < 1:
@@ -100,8 +104,8 @@ class SweepConfig:
                 setattr(shard, name, float(getattr(shard, name)))
         for name, allowed in (
             ("controller", list(self.controllers)),
-            ("rate_hz", [float(value) for value in self.rates_hz]),
-            ("stiffness_n_per_m", [float(value) for value in self.stiffness_n_per_m]),
+            ("rate_hz", self.rates_hz),
+            ("stiffness_n_per_m", self.stiffness_n_per_m),
             ("first_seed", seed_blocks(self)),
         ):
             value = getattr(shard, name)
@@ -297,7 +301,7 @@ def main() -> None:
     # configs/experiments/hydra/launcher/*.yaml share their plugin's schema name; Hydra checks them
     # against it (a typo fails) and warns that this matching is deprecated.
     warnings.filterwarnings(
-        "ignore", message=".*is validated against ConfigStore schema", category=UserWarning
+        "ignore", message="(?s).*is validated against ConfigStore schema", category=UserWarning
     )
     sweep.register_configs()
     hydra.main(version_base=None, config_name="sweep")(sweep.job)()

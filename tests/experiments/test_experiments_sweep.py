@@ -99,7 +99,7 @@ def compose():
     def make(name: str, *overrides: str):
         with warnings.catch_warnings(), initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
             # the launcher configs share their plugin's schema name (see lerobot_ff.experiments.sweep.main)
-            warnings.filterwarnings("ignore", message=".*is validated against ConfigStore schema")
+            warnings.filterwarnings("ignore", message="(?s).*is validated against ConfigStore schema")
             return hydra_compose(name, overrides=list(overrides), return_hydra_config=True)
 
     return make
