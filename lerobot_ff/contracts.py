@@ -1,9 +1,15 @@
-"""The contracts every layer shares: action/observation keys and the files lerobot-ff writes beside a
-dataset (docs/ARCHITECTURE.md). The bottom layer: it imports nothing of lerobot_ff or LeRobot."""
+"""The contracts every layer shares: action/observation keys, what a valid number and pose are, and
+the files lerobot-ff writes beside a dataset (docs/ARCHITECTURE.md). The bottom layer: it imports
+nothing of lerobot_ff or LeRobot (torch tensors are recognised without importing torch)."""
 
 from __future__ import annotations
 
+import math
+import sys
+from collections.abc import Mapping
 from pathlib import Path
+
+import numpy as np
 
 # --- action and observation keys ------------------------------------------------------------------
 
@@ -46,3 +52,109 @@ def telemetry_path(root: str | Path, episode_index: int) -> Path:
 
 PROVENANCE_PATH = "meta/lerobot_ff.json"
 """A converted dataset's provenance sidecar, relative to the dataset root."""
+
+
+# --- numbers and poses at every boundary ------------------------------------------------------------
+
+MAX_ROTVEC_NORM = 100.0
+"""rad: the longest rotation vector accepted (UR reports |r| <= pi; unwrapped curves may pass pi)."""
+
+_REAL_DTYPE_KINDS = "iuf"  # numpy dtype kinds of real numbers: signed, unsigned integers and floats
+
+
+def _describe(value) -> str:
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
+
+
+def _torch_tensor_type():
+    torch = sys.modules.get("torch")  # a tensor exists only if torch is loaded: never import it here
+    return None if torch is None else torch.Tensor
+
+
+def _real_tensor(value) -> bool:
+    return not value.dtype.is_complex and str(value.dtype) != "torch.bool"
+
+
+def real_number(value, name: str) -> float:
+    """``value`` as a finite float; ``ValueError`` naming ``name`` and the value's type otherwise.
+
+    A real number is a Python ``int`` or ``float`` (not ``bool``), a numpy integer or floating
+    scalar, or a numpy array or torch tensor holding exactly one element of an integer or floating
+    dtype (0-d or 1-element). Strings and bytes (numeric or not), ``bool``, complex numbers,
+    ``None``, sequences, fractions and decimals are refused, as are NaN, +-inf and integers too
+    large for a float (``10**400``).
+    """
+    kind = type(value)
+    if kind is float or kind is int:  # the common case first
+        number = value
+    elif isinstance(value, bool | np.bool_ | str | bytes):
+        raise ValueError(f"{name} must be a real number, got {_describe(value)}")
+    elif isinstance(value, int | float | np.integer | np.floating):
+        number = value
+    elif isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in _REAL_DTYPE_KINDS:
+        number = value.item()
+    elif (tensor := _torch_tensor_type()) is not None and isinstance(value, tensor):
+        if value.numel() != 1 or not _real_tensor(value):
+            raise ValueError(
+                f"{name} must be a real number, got a tensor of shape {tuple(value.shape)} and dtype {value.dtype} "
+                "(Tensor; one element of an integer or floating dtype is accepted)"
+            )
+        number = value.item()
+    else:
+        raise ValueError(
+            f"{name} must be a real number (int, float, numpy real scalar, or a one-element array or "
+            f"tensor of a real dtype), got {_describe(value)}"
+        )
+    try:
+        number = float(number)
+    except OverflowError:
+        raise ValueError(f"{name} is an int of {len(str(value))} digits; it must fit a float") from None
+    if not math.isfinite(number):
+        raise ValueError(f"{name} is {number}; it must be finite")
+    return number
+
+
+def check_pose(value, name: str = "pose") -> np.ndarray:
+    """A new ``(6,)`` float64 array of the pose ``[x, y, z, rx, ry, rz]`` (m, rotation vector rad).
+
+    ``value`` is a numpy array or torch tensor of a real dtype and shape ``(6,)``, or a list or tuple
+    of six :func:`real_number` values; every entry finite and ``|r| <= MAX_ROTVEC_NORM``.
+    ``ValueError`` naming ``name`` and what is wrong otherwise. The one pose validator: actions,
+    stream samples, references and teleoperators all call it.
+    """
+    tensor = _torch_tensor_type()
+    if isinstance(value, list | tuple):
+        if len(value) != 6:
+            raise ValueError(f"{name} must be 6 numbers [x, y, z, rx, ry, rz] (m, rad), got {len(value)}")
+        pose = np.array([real_number(v, f"{name}[{i}]") for i, v in enumerate(value)])
+    elif isinstance(value, np.ndarray) and value.dtype.kind in _REAL_DTYPE_KINDS:
+        pose = value.astype(np.float64)
+    elif tensor is not None and isinstance(value, tensor) and _real_tensor(value):
+        pose = value.detach().cpu().numpy().astype(np.float64)
+    else:
+        raise ValueError(
+            f"{name} must be 6 real numbers [x, y, z, rx, ry, rz] (m, rad) as an array, tensor, list or "
+            f"tuple, got {_describe(value)}"
+        )
+    if pose.shape != (6,):
+        raise ValueError(f"{name} must have shape (6,) [x, y, z, rx, ry, rz] (m, rad), got {pose.shape}")
+    values = pose.tolist()
+    if not all(map(math.isfinite, values)):
+        raise ValueError(f"{name} must be finite, got {values}")
+    rotation = math.hypot(*values[3:])
+    if rotation > MAX_ROTVEC_NORM:
+        raise ValueError(
+            f"{name}: the rotation vector {values[3:]} has norm {rotation:.3g} rad; expected at most "
+            f"{MAX_ROTVEC_NORM:g} rad (axis * angle)"
+        )
+    return pose
+
+
+def pose_from_keys(mapping: Mapping, name: str) -> np.ndarray:
+    """The pose ``(6,)`` under :data:`POSE_KEYS` of ``mapping`` (:func:`real_number` per key, then
+    :func:`check_pose`); ``ValueError`` naming the missing keys or the bad entry."""
+    missing = [key for key in POSE_KEYS if key not in mapping]
+    if missing:
+        raise ValueError(f"{name} is missing {missing}; expected all of {list(POSE_KEYS)}")
+    return check_pose([real_number(mapping[key], f"{name}[{key!r}]") for key in POSE_KEYS], name)

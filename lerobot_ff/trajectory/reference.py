@@ -6,7 +6,8 @@ a target pose, a B-spline control point or a device sample, depending on the mod
 called at the control rate (500 Hz): it uses no scipy ``Rotation`` and returns fresh arrays that
 the caller may keep or modify.
 
-Bad input (wrong shape, non-finite values) raises ``ValueError`` and leaves the reference as it was.
+Bad input (not a pose by :func:`lerobot_ff.contracts.check_pose`: wrong shape or type, non-finite
+values) raises ``ValueError`` and leaves the reference as it was.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
+from lerobot_ff.contracts import check_pose
 from lerobot_ff.trajectory.bspline import StreamingBSpline
 from lerobot_ff.trajectory.finite_difference import StreamDifferentiator
 from lerobot_ff.trajectory.so3 import (
@@ -44,15 +46,6 @@ class Reference(Protocol):
     @property
     def last_update_time(self) -> float | None:
         """Time (s) of the last ``update``; None after ``reset`` until the first one."""
-
-
-def _check_pose(pose) -> np.ndarray:
-    pose = np.array(pose, dtype=float)
-    if pose.shape != (6,):
-        raise ValueError(f"pose must have shape (6,) [x, y, z, rx, ry, rz] (m, rad), got {pose.shape}")
-    if not np.all(np.isfinite(pose)):
-        raise ValueError(f"pose must be finite, got {pose}")
-    return pose
 
 
 def _check_time(t: float) -> float:
@@ -92,11 +85,11 @@ class PositionReference(_ReferenceBase):
         self._pose = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        self._pose = _check_pose(pose)
+        self._pose = check_pose(pose)
         self._last_update_time = None
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         self._pose = _unwrap_against(pose, self._pose)
         self._last_update_time = t
 
@@ -124,13 +117,13 @@ class FiniteDifferenceReference(_ReferenceBase):
         self._velocity = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        pose = _check_pose(pose)
+        pose = check_pose(pose)
         self._previous, self._target = pose, pose.copy()
         self._velocity[:] = 0.0
         self._last_update_time = None
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         previous = self._target
         target = _unwrap_against(pose, previous)
         self._velocity[:3] = (target[:3] - previous[:3]) / self.period_s
@@ -178,20 +171,20 @@ class SplineReference(_ReferenceBase):
         self._last_point = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         self.spline.reset(pose, t)
         self._last_point = pose
         self._last_update_time = None
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         self._last_point = self.spline.push(_unwrap_against(pose, self._last_point))
         self._last_update_time = t
 
     def replace_last(self, t: float, pose) -> None:
         """Like :meth:`update`, but ``pose`` replaces the newest control point, which no sample may have
         used yet (:meth:`StreamingBSpline.replace_last`); ``ValueError`` otherwise, nothing changed."""
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         previous = self.spline.point(self.spline.last_index - 1)
         self._last_point = self.spline.replace_last(_unwrap_against(pose, previous))
         self._last_update_time = t
@@ -225,13 +218,13 @@ class StreamReference(_ReferenceBase):
         self._velocity = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        self._pose = _check_pose(pose)
+        self._pose = check_pose(pose)
         self._velocity[:] = 0.0
         self.differentiator.reset()
         self._last_update_time = None
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         pose = _unwrap_against(pose, self._pose)
         self._velocity = self.differentiator.update(t, pose)
         self._pose = pose

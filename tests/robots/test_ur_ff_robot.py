@@ -164,13 +164,13 @@ def test_action_validation(fake_ur, tmp_path):
     robot.connect()
     try:
         home = pose_of(robot.get_observation())
-        with pytest.raises(ValueError, match=r"lacks \['rz.pos'\]"):
+        with pytest.raises(ValueError, match=r"missing \['rz.pos'\]"):
             robot.send_action({key: 0.1 for key in POSE_KEYS[:5]})
         with pytest.raises(ValueError, match="unknown action keys"):
             robot.send_action({**action(home), "torque": 1.0})
-        with pytest.raises(ValueError, match=r"action\['y.pos'\] is nan; actions must be finite"):
+        with pytest.raises(ValueError, match=r"action\['y.pos'\] is nan; it must be finite"):
             robot.send_action({**action(home), "y.pos": float("nan")})
-        with pytest.raises(ValueError, match="must be a number"):
+        with pytest.raises(ValueError, match="must be a real number, got str"):
             robot.send_action({**action(home), "x.pos": "far"})
         assert robot.loop.reference.last_update_time is None  # nothing reached the reference
         # lerobot-rollout's return-home sends the observation's *.pos keys: extra keys are ignored
@@ -229,6 +229,10 @@ def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
         t0 = robot.now()
         robot.start_episode(0, t0)
         start = pose_of(robot.get_observation())
+        with pytest.raises(ValueError, match=r"stream pose\[0\] must be a real number, got str"):
+            robot.feed_stream(None, [str(v) for v in start])
+        with pytest.raises(ValueError, match=r"gripper must be a real number, got bool"):
+            robot.feed_stream(None, start, gripper=True)
         last_feed = None
         for k in range(1, 100):  # a 100 Hz device moving at 0.05 m/s
             sample = start.copy()

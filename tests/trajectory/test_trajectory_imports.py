@@ -1,4 +1,5 @@
-"""lerobot_ff.trajectory is pure numpy/scipy: it imports no LeRobot and no other project package."""
+"""lerobot_ff.trajectory is pure numpy/scipy: it imports no LeRobot and, of the project, only itself and
+the bottom layer ``lerobot_ff.contracts`` (what a pose is)."""
 
 import ast
 from pathlib import Path
@@ -21,6 +22,6 @@ def test_trajectory_modules_import_only_numpy_scipy_and_themselves():
             else:
                 continue
             for name in names:
-                assert name.split(".")[0] in ALLOWED_ROOTS or name.startswith("lerobot_ff.trajectory"), (
-                    f"{path.name} imports {name}"
-                )
+                assert name.split(".")[0] in ALLOWED_ROOTS or name.startswith(
+                    ("lerobot_ff.trajectory", "lerobot_ff.contracts")
+                ), f"{path.name} imports {name}"

@@ -48,7 +48,7 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 from lerobot.utils.errors import DeviceNotConnectedError
 
-from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
+from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS, check_pose, real_number
 from lerobot_ff.control import (
     AdmittanceController,
     ControlLoop,
@@ -62,7 +62,7 @@ from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
 from . import dataset_hooks
-from .actions import MAX_ROTVEC_NORM, parse_action
+from .actions import parse_action
 from .config_ur_ff import UrFfConfig
 from .episodes import EpisodeTelemetry, idle_log
 
@@ -393,17 +393,11 @@ class UrFf(Robot):
             raise ValueError(
                 f"feed_stream needs reference_mode='stream', this robot uses {self.config.reference_mode!r}"
             )
-        pose = np.asarray(pose, dtype=float)
-        if pose.shape != (6,) or not np.all(np.isfinite(pose)) or np.linalg.norm(pose[3:]) > MAX_ROTVEC_NORM:
-            raise ValueError(
-                f"pose must be 6 finite numbers [x, y, z, rx, ry, rz] (m, rad, |r| <= {MAX_ROTVEC_NORM}), got {pose!r}"
-            )
-        self.loop.update_reference(
-            self.driver.now() if t is None else float(t), self._clip_to_workspace(pose)
-        )
+        pose = check_pose(pose, "stream pose")
+        gripper = None if gripper is None else real_number(gripper, "gripper")
+        t = self.driver.now() if t is None else real_number(t, "t")
+        self.loop.update_reference(t, self._clip_to_workspace(pose))
         if gripper is not None:
-            if not math.isfinite(gripper):
-                raise ValueError(f"gripper must be a finite number in [0, 1], got {gripper!r}")
             self.loop.set_gripper(gripper)
 
     def _clip_to_workspace(self, pose: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_ff.contracts import check_pose
 from lerobot_ff.teleoperators.omy_l100.kinematics import rotation_matrix
 from lerobot_ff.trajectory.so3 import compose_rotvec, rotvec_difference
 
@@ -67,13 +68,6 @@ def trigger_fraction(ticks: float, open_ticks: float, closed_ticks: float) -> fl
     return float(min(1.0, max(0.0, (ticks - open_ticks) / (closed_ticks - open_ticks))))
 
 
-def _check_pose(name: str, pose: np.ndarray) -> np.ndarray:
-    pose = np.asarray(pose, dtype=float)
-    if pose.shape != (6,) or not np.all(np.isfinite(pose)):
-        raise ValueError(f"{name} must be a finite pose (6,) [x, y, z, rx, ry, rz] (m, rad), got {pose!r}")
-    return pose
-
-
 def frame_calibration(
     handle_pose_a: np.ndarray,
     handle_position_b: np.ndarray,
@@ -87,8 +81,8 @@ def frame_calibration(
     (robot base frame). Both bases are taken as level (z up): the stroke's horizontal direction gives
     the base yaw, point A the base position, and A's orientation the handle-to-tool rotation.
     """
-    handle_pose_a = _check_pose("handle_pose_a", handle_pose_a)
-    robot_pose_a = _check_pose("robot_pose_a", robot_pose_a)
+    handle_pose_a = check_pose(handle_pose_a, "handle_pose_a")
+    robot_pose_a = check_pose(robot_pose_a, "robot_pose_a")
     stroke_leader = np.asarray(handle_position_b, dtype=float)[:2] - handle_pose_a[:2]
     stroke_robot = np.asarray(stroke_direction, dtype=float)[:2]
     if not (np.all(np.isfinite(stroke_robot)) and np.linalg.norm(stroke_robot) > 0.0):
@@ -127,8 +121,8 @@ def check_engage(
     max_angle_rad: float | None,
 ) -> None:
     """Raise ``ValueError`` naming the gap when the mapped leader pose is too far from the robot."""
-    mapped_pose = _check_pose("mapped leader pose", mapped_pose)
-    robot_pose = _check_pose("robot TCP pose", robot_pose)
+    mapped_pose = check_pose(mapped_pose, "mapped leader pose")
+    robot_pose = check_pose(robot_pose, "robot TCP pose")
     distance, angle = pose_distance(mapped_pose, robot_pose)
     problems = []
     if max_distance_m is not None and distance > max_distance_m:

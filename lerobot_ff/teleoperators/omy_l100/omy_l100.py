@@ -28,7 +28,7 @@ from lerobot.motors import Motor, MotorCalibration, MotorNormMode
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
-from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS, pose_from_keys
 from lerobot_ff.teleoperators.omy_l100.config_omy_l100 import OmyL100Config
 from lerobot_ff.teleoperators.omy_l100.kinematics import gravity_torques, handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import (
@@ -395,12 +395,7 @@ class OmyL100(Teleoperator):
     def send_feedback(self, feedback: dict[str, float]) -> None:
         """The robot's TCP pose (``x.pos .. rz.pos``): the anchor for the next engage and the pose held
         while not engaged."""
-        missing = [key for key in POSE_KEYS if key not in feedback]
-        if missing:
-            raise ValueError(f"feedback needs the robot TCP pose keys {list(POSE_KEYS)}; missing {missing}")
-        pose = np.array([feedback[key] for key in POSE_KEYS], dtype=float)
-        if not np.all(np.isfinite(pose)):
-            raise ValueError(f"feedback pose must be finite, got {pose.tolist()}")
+        pose = pose_from_keys(feedback, "feedback (the robot TCP pose)")
         with self._lock:
             self._feedback_pose = pose
             if self._engagement is None:

@@ -273,6 +273,8 @@ def test_feedback_is_validated(leader):
         leader.send_feedback({k: 0.0 for k in POSE_KEYS[:5]})
     with pytest.raises(ValueError, match="finite"):
         leader.send_feedback({k: float("nan") for k in POSE_KEYS})
+    with pytest.raises(ValueError, match=r"\['x.pos'\] must be a real number, got str"):
+        leader.send_feedback({k: "0.1" for k in POSE_KEYS})
 
 
 def test_latency_timer_other_than_1ms_warns(calibrated, fake_bus, monkeypatch, caplog):

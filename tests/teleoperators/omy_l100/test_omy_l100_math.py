@@ -151,7 +151,7 @@ def test_check_engage_names_the_gap():
     with pytest.raises(ValueError, match=r"orientation 29 deg > 11 deg"):
         check_engage(tilted, robot, max_distance_m=0.05, max_angle_rad=0.2)
     check_engage(robot + [0, 5.0, 0, 0, 0, 0], robot, max_distance_m=None, max_angle_rad=None)
-    with pytest.raises(ValueError, match="robot TCP pose must be a finite pose"):
+    with pytest.raises(ValueError, match=r"robot TCP pose must have shape \(6,\)"):
         check_engage(near, robot[:5], 0.05, 0.2)
 
 
