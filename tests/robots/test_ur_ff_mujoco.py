@@ -7,8 +7,14 @@ import pytest
 
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff.ur_ff import GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.trajectory.so3 import rotvec_difference
 
 pytest.importorskip("mujoco")
+
+
+def rotation_angle(a, b) -> float:
+    """Angle (rad) between the rotations of two rotation vectors (3,)."""
+    return float(np.linalg.norm(rotvec_difference(a, b)))
 
 
 def make(tmp_path, **overrides):
@@ -111,3 +117,34 @@ def test_observed_rotation_vectors_stay_continuous_through_pi(tmp_path):
     )
     assert np.max(np.linalg.norm(np.diff(raw_rotvecs, axis=0), axis=1)) > 3.0  # the raw poses do flip
     assert np.max(np.linalg.norm(np.diff(rotvecs, axis=0), axis=1)) < 0.2
+
+
+@pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
+def test_all_zero_first_action_holds_the_measured_pose(tmp_path, mode, caplog):
+    """RTC's zero-padded prefix before any accepted action: the robot holds where it is (not the base
+    origin), says so once, and a real action afterwards moves it."""
+    robot = make(tmp_path, reference_mode=mode, sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    zero = {**dict.fromkeys(POSE_KEYS, 0.0), GRIPPER_KEY: 0.0}
+    try:
+        start = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        with caplog.at_level("INFO", logger="lerobot_ff.robots.ur_ff.ur_ff"):
+            accepted = [robot.send_action(zero) for _ in range(60)]  # 2 s of simulated time
+        held = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        assert np.linalg.norm(held[:3] - start[:3]) < 1e-3
+        assert np.linalg.norm(held[3:] - start[3:]) < 1e-3
+        assert all(a == accepted[0] for a in accepted) and GRIPPER_KEY not in accepted[0]
+        held_target = np.array([accepted[0][key] for key in POSE_KEYS])
+        np.testing.assert_allclose(held_target[:3], start[:3], atol=1e-6)
+        assert rotation_angle(held_target[3:], start[3:]) < 1e-6  # spline mode may store r + 2 pi k
+        notes = [r for r in caplog.records if "all-zero pose" in r.getMessage()]
+        assert len(notes) == 1
+        target = start.copy()
+        target[2] += 0.02
+        for _ in range(30):
+            last = robot.send_action(dict(zip(POSE_KEYS, target.tolist(), strict=True)))
+        assert robot.send_action(zero) == last  # after an action, a zero pose repeats it
+        reached = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        assert np.linalg.norm(reached[:3] - target[:3]) < 3e-3
+    finally:
+        robot.disconnect()

@@ -188,6 +188,25 @@ def test_action_validation(fake_ur, tmp_path):
         robot.disconnect()
 
 
+@pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
+def test_all_zero_first_action_holds_the_measured_pose_in_real_time(fake_ur, tmp_path, mode):
+    robot = make_robot(fake_ur, tmp_path, reference_mode=mode)
+    robot.connect()
+    try:
+        start = fake_ur.plant.pose.copy()
+        accepted = None
+        for _ in range(20):  # 0.67 s at 30 fps
+            accepted = robot.send_action(action(np.zeros(6), 0.0))
+            time.sleep(1 / FPS)
+        np.testing.assert_allclose(pose_of(accepted), start, atol=1e-6)
+        assert GRIPPER_KEY not in accepted  # no gripper command either
+        assert np.linalg.norm(fake_ur.plant.pose[:3] - start[:3]) < 1e-3
+        assert np.linalg.norm(fake_ur.plant.pose[3:] - start[3:]) < 1e-3
+        assert not robot.runner.error
+    finally:
+        robot.disconnect()
+
+
 def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
     robot = make_robot(fake_ur, tmp_path, reference_mode="spline", spline_max_point_step=0.01)
     robot.connect()

@@ -367,9 +367,14 @@ class UrFf(Robot):
         self._raise_if_failed()
         stream = self.config.reference_mode == "stream"
         pose, gripper = parse_action(action, require_pose=not stream)
-        if pose is not None and not np.any(pose) and self._last_pose is not None:
-            # 0.6.1's RTC queue zero-pads its prefix: repeat the previous action instead.
-            pose, gripper = self._last_pose, self._last_gripper
+        if not stream and not np.any(pose):
+            # 0.6.1's RTC queue zero-pads its prefix: no new target. Repeat the previous action; before
+            # the first one hold the measured pose (the base origin would be taken as a real target).
+            if self._last_pose is not None:
+                pose, gripper = self._last_pose, self._last_gripper
+            else:
+                logger.info("%s: an all-zero pose before any action: holding the measured pose", self)
+                pose, gripper = self.loop.snapshot()[0], None
         accepted = {}
         if not stream:
             pose = self._update_pose_reference(self._clip_to_workspace(pose))
