@@ -1,9 +1,12 @@
 """Safety layer between the admittance controller and the driver.
 
 Every tick the commanded twist passes, in this order: non-finite inputs, force threshold and a
-stale reference replace it by zero (rest); workspace box (braking curve); speed; per-tick step;
-acceleration; a last hard workspace clamp. Each limit that changes the command sets its bit in
-:attr:`SafetyLayer.flags` (logged in telemetry as ``limit_flags``) and increments its counter.
+stale reference replace it by zero (rest); speed and per-tick step caps; the workspace box as a
+per-axis velocity box (the braking speed towards each wall); acceleration. The acceleration limit
+holds on every tick without exception, and it keeps the command inside the velocity box: a robot
+that follows the commands (exactly, or as speedL at the acceleration limit) never leaves the
+workspace (see :meth:`SafetyLayer._limit_change`). Each limit that changes the command sets its bit
+in :attr:`SafetyLayer.flags` (logged in telemetry as ``limit_flags``) and increments its counter.
 All arithmetic is on plain floats: nothing allocates per tick.
 """
 
@@ -20,7 +23,7 @@ class Limit(enum.IntFlag):
     """Bits of ``limit_flags``: which limits acted on a tick."""
 
     NONFINITE = 1  # NaN/inf in the reference, the state, the wrench or the raw command: command rejected
-    WORKSPACE = 2  # velocity towards a workspace wall reduced (braking curve or hard clamp)
+    WORKSPACE = 2  # velocity towards a workspace wall reduced (braking speed of the wall)
     SPEED = 4  # linear or angular speed scaled down
     STEP = 8  # per-tick step (speed * dt) scaled down
     ACCELERATION = 16  # change of commanded twist per tick limited
@@ -113,8 +116,8 @@ class SafetyLayer:
         lim = self.limits
         self._low = tuple(float(v) for v in lim.workspace_min_m)
         self._high = tuple(float(v) for v in lim.workspace_max_m)
-        # Per-axis deceleration of the braking curve: with all three axes braking at once the
-        # norm stays within the linear acceleration limit.
+        # Per-axis deceleration of the braking curves: with all three axes braking at once the
+        # change of the command stays within the linear acceleration limit.
         self._axis_decel = lim.max_linear_accel_mps2 / math.sqrt(3.0)
         self._dt = math.nan
 
@@ -213,34 +216,76 @@ class SafetyLayer:
             rest = True
         if rest:
             v = [0.0] * 6
-        p = position.tolist()
-        position_ok = math.isfinite(p[0] + p[1] + p[2])
-        if position_ok:
-            braking_free, free = self._free_speeds(p, dt)
-            if max(abs(v[0]), abs(v[1]), abs(v[2])) > braking_free:
-                self._clip_workspace(v, p, dt, braking=True)
         prev = previous.tolist()
-        self._cap_group(v, prev, 0, self._linear_cap, self._linear_change)
-        self._cap_group(v, prev, 3, self._angular_cap, self._angular_change)
-        if position_ok and max(abs(v[0]), abs(v[1]), abs(v[2])) > free:
-            self._clip_workspace(v, p, dt, braking=False)
+        self._cap_speed(v, 0, self._linear_cap)
+        self._cap_speed(v, 3, self._angular_cap)
+        p = position.tolist()
+        box = None
+        if math.isfinite(p[0] + p[1] + p[2]):
+            fastest = max(abs(v[0]), abs(v[1]), abs(v[2]), abs(prev[0]), abs(prev[1]), abs(prev[2]))
+            if fastest > self._free_speed(p, prev):
+                box = self._velocity_box(p, prev)
+                self._clip_to_box(v, box)
+        self._limit_change(v, prev, 0, self._linear_change, box)
+        self._limit_change(v, prev, 3, self._angular_change, None)
         self.output[...] = v
         return self.output
 
-    def _cap_group(
-        self, v: list[float], prev: list[float], start: int, cap: tuple[float, Limit], max_change: float
-    ) -> None:
-        """Speed (or step) cap, then acceleration limit, of ``v[start:start + 3]`` against ``prev``."""
+    def _cap_speed(self, v: list[float], start: int, cap: tuple[float, Limit]) -> None:
+        """Speed (or step) cap: scale ``v[start:start + 3]`` down to the norm ``cap[0]``."""
         a, b, c = start, start + 1, start + 2
         scale = _scale_to(v[a], v[b], v[c], cap[0])
         if scale < 1.0:
             v[a], v[b], v[c] = v[a] * scale, v[b] * scale, v[c] * scale
             self._flag(cap[1])
+
+    def _clip_to_box(self, v: list[float], box: list[tuple[float, float]]) -> None:
+        for axis, (low, high) in enumerate(box):
+            value = v[axis]
+            if value > high or value < low:
+                v[axis] = high if value > high else low
+                self._flag(Limit.WORKSPACE)
+
+    def _limit_change(
+        self,
+        v: list[float],
+        prev: list[float],
+        start: int,
+        budget: float,
+        box: list[tuple[float, float]] | None,
+    ) -> None:
+        """Acceleration limit: the change of ``v[start:start + 3]`` from ``prev`` at most ``budget``
+        (m/s or rad/s per tick), keeping ``v`` inside the per-axis velocity ``box`` when given.
+
+        Inside the box and the speed ball sits ``q``, ``prev`` clipped to the box: the braking that
+        the box demands (per axis at most ``a dt / sqrt(3)``, so ``|q - prev| <= a dt``). The
+        command is the point farthest from ``q`` towards ``v`` that the budget reaches; every point
+        of that segment lies in the box and the speed ball, both being convex. Without a box ``q``
+        is ``prev`` (plain scaling of the change). If the robot did not follow (``|q - prev| >
+        a dt``) the command moves towards ``q`` by the budget: acceleration first, then the box.
+        """
+        a, b, c = start, start + 1, start + 2
         dx, dy, dz = v[a] - prev[a], v[b] - prev[b], v[c] - prev[c]
-        scale = _scale_to(dx, dy, dz, max_change)
-        if scale < 1.0:
-            v[a], v[b], v[c] = prev[a] + dx * scale, prev[b] + dy * scale, prev[c] + dz * scale
-            self._flag(Limit.ACCELERATION)
+        if dx * dx + dy * dy + dz * dz <= budget * budget:
+            return
+        self._flag(Limit.ACCELERATION)
+        if box is None:
+            qx, qy, qz = prev[a], prev[b], prev[c]
+        else:
+            qx, qy, qz = (min(max(prev[i], box[i][0]), box[i][1]) for i in (a, b, c))
+        ex, ey, ez = qx - prev[a], qy - prev[b], qz - prev[c]
+        e2 = ex * ex + ey * ey + ez * ez
+        if e2 >= budget * budget:  # only after the robot was pushed or the limits changed
+            scale = budget / math.sqrt(e2)
+            v[a], v[b], v[c] = prev[a] + ex * scale, prev[b] + ey * scale, prev[c] + ez * scale
+            self._flag(Limit.WORKSPACE)
+            return
+        gx, gy, gz = v[a] - qx, v[b] - qy, v[c] - qz
+        g2 = gx * gx + gy * gy + gz * gz  # > 0: v is beyond the budget, q within it
+        eg = ex * gx + ey * gy + ez * gz
+        # largest s in [0, 1) with |e + s g| = budget
+        s = (-eg + math.sqrt(max(eg * eg - g2 * (e2 - budget * budget), 0.0))) / g2
+        v[a], v[b], v[c] = qx + gx * s, qy + gy * s, qz + gz * s
 
     def _set_period(self, dt: float) -> None:
         """Per-tick caps for a control period dt (s): speed or step, whichever is tighter."""
@@ -256,34 +301,47 @@ class SafetyLayer:
         )
         self._linear_change = lim.max_linear_accel_mps2 * dt
         self._angular_change = lim.max_angular_accel_radps2 * dt
+        self._brake_step = self._axis_decel * dt
 
-    def _free_speeds(self, p: list[float], dt: float) -> tuple[float, float]:
-        """Per-axis speeds (m/s) that no wall clips at position p (m): (with braking, without).
+    def _braking_speed(self, room: float) -> float:
+        """The fastest speed (m/s) along an axis from which the robot stops within ``room`` (m) when the
+        command drops by the per-axis braking step every tick and the robot moves command * dt per tick.
 
-        Both bounds of :meth:`_clip_workspace` grow with the room to the wall, so below the bound
-        of the nearest wall no axis is clipped and the per-axis pass can be skipped (most ticks).
+        Speeds v, v - d, v - 2d, ... cover ``dt * sum_j (v - j d)^+``; this inverts that sum exactly, so
+        a robot on the curve is still on it one tick later after braking by exactly d (no slack).
+        """
+        if room <= 0.0:
+            return 0.0
+        ticks = room / self._dt  # m/s: the room covered in one tick
+        step = self._brake_step
+        n = math.floor((math.sqrt(1.0 + 8.0 * ticks / step) - 1.0) / 2.0)  # ticks of braking after this one
+        return 0.5 * n * step + ticks / (n + 1)
+
+    def _free_speed(self, p: list[float], prev: list[float]) -> float:
+        """A speed (m/s) below which no wall matters at position p (m): if the command and the previous
+        command are slower on every axis, the velocity box contains both and can be skipped (most ticks).
+
+        ``sqrt(2 d R) - d / 2`` (R the nearest wall's room per tick, d the braking step) never exceeds
+        :meth:`_braking_speed`: the braking distance is at most ``dt (v^2 / 2d + v / 2 + d / 8)``.
         """
         (x, y, z), low, high = p, self._low, self._high
         room = min(x - low[0], high[0] - x, y - low[1], high[1] - y, z - low[2], high[2] - z)
+        room -= 0.5 * self._dt * max(abs(prev[0]), abs(prev[1]), abs(prev[2]))
         if room <= 0.0:
-            return 0.0, 0.0
-        return min(room / dt, math.sqrt(2.0 * self._axis_decel * room)), room / dt
+            return 0.0
+        step = self._brake_step
+        return math.sqrt(2.0 * step * room / self._dt) - 0.5 * step
 
-    def _clip_workspace(self, v: list[float], p: list[float], dt: float, braking: bool) -> None:
-        """Limit v[0:3] (m/s) so the TCP at p (m) does not leave the box within the next tick and,
-        with ``braking``, can still stop before a wall. Outside the box only motion back is allowed."""
-        decel2 = 2.0 * self._axis_decel
+    def _velocity_box(self, p: list[float], prev: list[float]) -> list[tuple[float, float]]:
+        """Per-axis (low, high) bounds (m/s) on the linear command at position p (m): the braking speed
+        towards each wall. The room is counted from ``p + prev dt / 2``: a robot that follows speedL
+        moves with the mean of the last and this command, half a tick of ``prev`` beyond ``p``.
+        Outside the box the bound towards the wall it crossed is 0: only motion back in."""
+        half = 0.5 * self._dt
+        box = []
         for axis in range(3):
-            value = v[axis]
-            if value > 0.0:
-                room = self._high[axis] - p[axis]
-            elif value < 0.0:
-                room = p[axis] - self._low[axis]
-            else:
-                continue
-            bound = (
-                0.0 if room <= 0.0 else (min(room / dt, math.sqrt(decel2 * room)) if braking else room / dt)
+            ahead = p[axis] + half * prev[axis]
+            box.append(
+                (-self._braking_speed(ahead - self._low[axis]), self._braking_speed(self._high[axis] - ahead))
             )
-            if abs(value) > bound:
-                v[axis] = bound if value > 0.0 else -bound
-                self._flag(Limit.WORKSPACE)
+        return box

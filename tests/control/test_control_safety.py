@@ -35,38 +35,119 @@ def norm(v):
     return float(np.linalg.norm(v))
 
 
-@settings(max_examples=300, deadline=None)
-@given(st.lists(twists, min_size=1, max_size=40), positions)
-def test_commands_never_exceed_limits(targets, start):
-    """Arbitrary (NaN, inf, huge) controller outputs: every command is finite and within the
-    speed, step and acceleration limits, and a robot that follows it never leaves the box."""
-    safety = SafetyLayer(LIMITS)
-    previous = np.zeros(6)
-    position = np.clip(start, LIMITS.workspace_min_m, LIMITS.workspace_max_m)
-    for target in targets:
+def follow_exactly(position, velocity, command, limits=LIMITS):
+    """A robot whose velocity is the command for the whole tick: (position, velocity) after it."""
+    return position + command[:3] * DT, command[:3]
+
+
+def follow_speedl(position, velocity, command, limits=LIMITS):
+    """speedL: the robot's velocity ramps towards the command at most at the acceleration limit and
+    the robot moves with the mean velocity of the tick."""
+    change = command[:3] - velocity
+    budget = limits.max_linear_accel_mps2 * DT
+    new = velocity + change * min(1.0, budget / max(norm(change), 1e-300))
+    return position + 0.5 * (velocity + new) * DT, new
+
+
+FOLLOWERS = {"exact": follow_exactly, "speedL": follow_speedl}
+BOX_TOLERANCE_M = 1e-5
+"""A robot that follows exactly can pass a wall by a few um (measured 2.7 um in 3,000 seeded runs):
+the braking curves are exact for speedL's ramp, and following exactly differs by half a tick's
+velocity change."""
+
+
+def check_command(safety, target, previous, command, limits=LIMITS, dt=DT, rest=False):
+    """Every limit on this tick, WORKSPACE-flagged or not."""
+    assert np.all(np.isfinite(command))
+    assert norm(command[:3]) <= min(limits.max_linear_speed_mps, limits.max_step_m / dt) + EPS
+    assert norm(command[3:]) <= min(limits.max_angular_speed_radps, limits.max_step_rad / dt) + EPS
+    assert norm(command[:3] - previous[:3]) <= limits.max_linear_accel_mps2 * dt + EPS
+    assert norm(command[3:] - previous[3:]) <= limits.max_angular_accel_radps2 * dt + EPS
+    if not rest and not np.all(np.isfinite(target)):
+        assert safety.flags & Limit.NONFINITE
+
+
+def check_in_box(position, limits=LIMITS, tolerance=BOX_TOLERANCE_M):
+    assert np.all(position >= np.array(limits.workspace_min_m) - tolerance), position
+    assert np.all(position <= np.array(limits.workspace_max_m) + tolerance), position
+
+
+# Start positions near walls and corners as often as anywhere: per axis a fraction of the box,
+# uniform or within 4 % of either wall.
+box_fractions = st.one_of(st.floats(0.0, 1.0), st.floats(0.0, 0.04), st.floats(0.96, 1.0))
+box_positions = st.lists(box_fractions, min_size=3, max_size=3).map(
+    lambda f: (
+        np.array(LIMITS.workspace_min_m)
+        + np.array(f) * (np.array(LIMITS.workspace_max_m) - np.array(LIMITS.workspace_min_m))
+    )
+)
+# Full-speed commands in any direction: after an approach they turn the motion along, away from and
+# into walls and corners (the approach ends on the braking curve when a wall is close).
+directions = st.tuples(st.floats(0.0, 2 * math.pi), st.floats(0.0, math.pi)).map(
+    lambda a: np.array([math.cos(a[0]) * math.sin(a[1]), math.sin(a[0]) * math.sin(a[1]), math.cos(a[1])])
+)
+turning = st.tuples(directions, st.floats(0.0, 2.0)).map(
+    lambda d: np.concatenate([d[0] * d[1] * LIMITS.max_linear_speed_mps, d[0] * 0.5])
+)
+commands = st.one_of(twists, turning, turning, turning)
+
+
+@settings(max_examples=400, deadline=None, derandomize=True)
+@given(
+    start=box_positions,
+    approach=directions,
+    approach_ticks=st.integers(0, 250),
+    targets=st.lists(st.tuples(commands, st.booleans()), min_size=1, max_size=60),
+    follower=st.sampled_from(list(FOLLOWERS)),
+)
+def test_commands_never_exceed_limits(start, approach, approach_ticks, targets, follower):
+    """Arbitrary (NaN, inf, huge) and turning controller outputs, and rest, near walls and corners: on every
+    tick, flagged or not, the command is finite and within the speed, step and acceleration limits,
+    and a robot that follows it (exactly, or as speedL at the acceleration limit) never leaves the box."""
+    safety, follow = SafetyLayer(LIMITS), FOLLOWERS[follower]
+    previous, position, velocity = np.zeros(6), start, np.zeros(3)
+    approach_target = np.concatenate([approach * 2.0, np.zeros(3)])
+    for target, rest in [(approach_target, False)] * approach_ticks + targets:
+        safety.begin()
+        command = safety.limit(target, previous, position, DT, rest=rest).copy()
+        check_command(safety, target, previous, command, rest=rest)
+        position, velocity = follow(position, velocity, command)
+        check_in_box(position)
+        previous = command
+
+
+@pytest.mark.parametrize("follower", list(FOLLOWERS))
+def test_turning_on_the_braking_curve_keeps_acceleration_and_box(follower):
+    """Issue 11's case: on the braking curve towards x_max at (0.370, 0.336) m/s the command turns to
+    (0.370, -0.336) m/s. Braking in x must not lose its deceleration to the turn in y (it did: 125.6
+    m/s^2 in one tick and 10.65 mm beyond x_max for a speedL robot at 5 m/s^2)."""
+    limits = SafetyLimits()  # 0.5 m/s, 5 m/s^2, box +-1 m
+    accel = limits.max_linear_accel_mps2
+    room = 0.370**2 / (2 * accel / math.sqrt(3))  # where 0.370 m/s is the braking speed towards x_max
+    position = np.array([limits.workspace_max_m[0] - room, 0.0, 0.5])
+    previous = np.array([0.370, 0.336, 0.0, 0.0, 0.0, 0.0])
+    target = np.array([0.370, -0.336, 0.0, 0.0, 0.0, 0.0])
+    safety, follow = SafetyLayer(limits), FOLLOWERS[follower]
+    peak_x, velocity = position[0], previous[:3]
+    for _ in range(1000):  # 2 s
         safety.begin()
         command = safety.limit(target, previous, position, DT, rest=False).copy()
-        assert np.all(np.isfinite(command))
-        assert norm(command[:3]) <= min(LIMITS.max_linear_speed_mps, LIMITS.max_step_m / DT) + EPS
-        assert norm(command[3:]) <= min(LIMITS.max_angular_speed_radps, LIMITS.max_step_rad / DT) + EPS
-        if not safety.flags & Limit.WORKSPACE:
-            assert norm(command[:3] - previous[:3]) <= LIMITS.max_linear_accel_mps2 * DT + EPS
-        assert norm(command[3:] - previous[3:]) <= LIMITS.max_angular_accel_radps2 * DT + EPS
-        if not np.all(np.isfinite(target)):
-            assert safety.flags & Limit.NONFINITE
-        position = position + command[:3] * DT
-        assert np.all(position >= np.array(LIMITS.workspace_min_m) - 1e-9)
-        assert np.all(position <= np.array(LIMITS.workspace_max_m) + 1e-9)
+        check_command(safety, target, previous, command, limits)
+        position, velocity = follow(position, velocity, command, limits)
+        peak_x = max(peak_x, position[0])
         previous = command
+    assert peak_x <= limits.workspace_max_m[0] + 0.5e-3
+    assert command[0] == pytest.approx(0.0, abs=1e-9) and command[1] < -0.3  # stopped at the wall, turned
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(twists, positions), min_size=1, max_size=20))
 def test_skipping_the_workspace_pass_changes_nothing(ticks):
-    """The per-axis workspace pass is skipped when the fastest axis is within the bound of the
-    nearest wall; running it on every tick gives the same commands and flags, bit for bit."""
+    """The velocity box is skipped when the command and the previous one are slower on every axis than
+    the braking speed of the nearest wall; using it on every tick gives the same commands and flags,
+    bit for bit."""
     skipping, always = SafetyLayer(LIMITS), SafetyLayer(LIMITS)
-    always._free_speeds = lambda p, dt: (-1.0, -1.0)  # every speed exceeds -1: never skip
+    always._free_speed = lambda p, prev: -1.0  # every speed exceeds -1: never skip
     previous = np.zeros(6)
     for target, position in ticks:
         outputs = []
@@ -93,15 +174,21 @@ def test_braking_curve_stops_at_the_wall():
     assert previous[0] == pytest.approx(0.0, abs=0.01)
 
 
-def test_outside_the_box_only_inward_motion():
+def test_outside_the_box_only_inward_motion_after_braking_within_the_acceleration_limit():
+    """A robot pushed out of the box (beyond +x, below z) while moving out: the outward motion brakes at
+    the acceleration limit (never faster), then only motion back in is allowed."""
     safety = SafetyLayer(LIMITS)
-    position = np.array([0.6, 0.0, -0.1])  # beyond +x and below z
-    safety.begin()
-    command = safety.limit(
-        np.array([0.1, 0.0, -0.1, 0, 0, 0]), np.array([0.1, 0, -0.1, 0, 0, 0]), position, DT, False
-    )
-    assert command[0] <= 0 and command[2] >= 0
-    assert safety.flags & Limit.WORKSPACE
+    position = np.array([0.6, 0.0, -0.1])
+    previous = np.array([0.1, 0.0, -0.1, 0, 0, 0])
+    outward = np.array([0.1, 0.0, -0.1, 0, 0, 0])
+    budget = LIMITS.max_linear_accel_mps2 * DT
+    for _ in range(30):
+        safety.begin()
+        command = safety.limit(outward, previous, position, DT, False).copy()
+        assert norm(command[:3] - previous[:3]) == pytest.approx(min(budget, norm(previous[:3])))
+        assert safety.flags & Limit.WORKSPACE
+        previous = command
+    assert command[0] == 0.0 and command[2] == 0.0
     safety.begin()
     inward = safety.limit(np.array([-0.1, 0.0, 0.1, 0, 0, 0]), np.zeros(6), position, DT, False)
     assert inward[0] < 0 and inward[2] > 0

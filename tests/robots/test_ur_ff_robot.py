@@ -399,7 +399,7 @@ def test_arbitrary_action_streams_never_exceed_limits(connected, stream):
         time.sleep(0.004)
     assert robot.runner.error is None and robot.runner.running
     log = robot.loop.telemetry.arrays()
-    command, flags = log["command"], log["limit_flags"]
+    command = log["command"]
     limits = robot.limits
     assert np.all(np.isfinite(command))
     dt = 1.0 / robot.config.control_rate_hz
@@ -411,12 +411,8 @@ def test_arbitrary_action_streams_never_exceed_limits(connected, stream):
         np.linalg.norm(command[:, 3:], axis=1).max()
         <= min(limits.max_angular_speed_radps, limits.max_step_rad / dt) + 1e-9
     )
-    steps = np.diff(command, axis=0)
-    hard_clamp = (flags[1:] & Limit.WORKSPACE) != 0
-    assert (
-        np.linalg.norm(steps[~hard_clamp, :3], axis=1).max(initial=0)
-        <= limits.max_linear_accel_mps2 * dt + 1e-9
-    )
+    steps = np.diff(command, axis=0)  # every tick, WORKSPACE-flagged or not
+    assert np.linalg.norm(steps[:, :3], axis=1).max(initial=0) <= limits.max_linear_accel_mps2 * dt + 1e-9
     assert np.linalg.norm(steps[:, 3:], axis=1).max(initial=0) <= limits.max_angular_accel_radps2 * dt + 1e-9
     sent = np.array(fake_ur.twists)  # what reached the robot
     assert np.linalg.norm(sent[:, :3], axis=1).max() <= limits.max_linear_speed_mps + 1e-9
