@@ -198,8 +198,8 @@ class ControlLoop:
         stale = safety.is_stale(t, self.reference.last_update_time)
         finite = safety.check_inputs(x_d, xd_d, xdd_d, x, xd, state.wrench)
         wrench = self.conditioner(state.wrench, x, dt) if finite else self._zero
-        if finite:
-            safety.check_force(wrench)
+        if finite:  # thresholds on the measured wrench; the law gets the filtered one
+            safety.check_force(self.conditioner.measured)
         rest = stale or not finite or not sampled or safety.stop_reason is not None
         if rest:
             target = self._zero

@@ -47,7 +47,8 @@ class SafetyLimits:
         max_linear_accel_mps2, max_angular_accel_radps2: change of the commanded twist per second;
             also the acceleration speedL is given, so the robot can follow the command.
         max_step_m, max_step_rad: largest commanded motion per control tick (|v| dt).
-        force_threshold_n, torque_threshold_nm: |F_ext| above which the robot is stopped.
+        force_threshold_n, torque_threshold_nm: measured |F|, |tau| (bias-compensated, not low-passed)
+            above which the robot is stopped; a single control tick above is enough.
         stale_timeout_s: without a reference update for this long, the robot is brought to rest.
         reference_error_m, reference_error_rad: SERL-style clipping of the pose error ``x_d - x``.
             Off by default: it caps ``K e`` and therefore the force that pulls the robot along a
@@ -174,7 +175,10 @@ class SafetyLayer:
         return False
 
     def check_force(self, wrench: np.ndarray) -> bool:
-        """True (flagged, latched in :attr:`stop_reason`) when the force or torque exceeds its threshold."""
+        """True (flagged, latched in :attr:`stop_reason`) when the force or torque of ``wrench`` (6,)
+        (N, N m) exceeds its threshold. Give it the measured wrench (bias-compensated, unfiltered:
+        :attr:`lerobot_ff.control.wrench.WrenchConditioner.measured`): a single sample above the
+        threshold stops (no debounce), and the message names that value."""
         lim = self.limits
         fx, fy, fz, tx, ty, tz = wrench.tolist()
         force = math.sqrt(fx * fx + fy * fy + fz * fz)

@@ -1,8 +1,9 @@
 """Conditioning of the measured wrench into ``F_ext`` for the admittance law.
 
 Order per sample: subtract the payload (hook) and the bias (both in the sensor frame), rotate to
-the base frame (tool-frame sensors), low-pass, dead band. Output: the wrench the environment
-applies to the tool, [N; N m], base frame.
+the base frame (tool-frame sensors) -- that is :attr:`WrenchConditioner.measured`, what the force
+and torque thresholds act on -- then low-pass and dead band: the output, ``F_ext`` for the law.
+Both are the wrench the environment applies to the tool, [N; N m], base frame.
 """
 
 from __future__ import annotations
@@ -55,6 +56,10 @@ def payload_gravity(
 class WrenchConditioner:
     """Bias zeroing, payload compensation, sensor-to-base transform, low-pass and dead band.
 
+    After each call :attr:`measured` holds the sample after bias, payload and frame, before the
+    low-pass and the dead band (zero while the bias is estimated): the safety thresholds read it,
+    so a short spike or a slow rise is seen at its true size; the law gets the filtered output.
+
     Args:
         frame: "base" or "tool", the frame the sensor reports in (the driver's ``wrench_frame``).
         deadband: force (N) and torque (N m) dead band, scalar pair or (6,); components inside are
@@ -94,7 +99,7 @@ class WrenchConditioner:
         self._no_band = not any(self._band)
         self._filtered = [0.0] * 6  # low-pass state, plain floats
         self._primed = False
-        self._raw = np.zeros(6)
+        self.measured = np.zeros(6)  # N, N m: compensated, unfiltered (see the class docstring)
         self._rotation = np.zeros((3, 3))
 
     def reset(self) -> None:
@@ -123,15 +128,16 @@ class WrenchConditioner:
     def __call__(self, wrench: np.ndarray, pose: np.ndarray, dt: float) -> np.ndarray:
         """Conditioned base-frame wrench (6,) from a raw sample (6,) at TCP pose (6,); dt in s.
 
-        Returns the conditioner's output buffer (overwritten by the next call).
+        Returns an output buffer (overwritten by the next call; without filter and dead band it is
+        :attr:`measured` itself).
         """
         if self._passthrough():
             # Nothing but the bias to apply: one subtraction instead of the general path (500 Hz).
-            output = np.subtract(wrench, self.bias, out=self.output)
-            if math.isfinite(sum(output.tolist())):
-                return output
+            measured = np.subtract(wrench, self.bias, out=self.measured)
+            if math.isfinite(sum(measured.tolist())):
+                return measured
             # Non-finite samples take the general path, whose dead band maps NaN to 0.
-        raw = self._raw
+        raw = self.measured
         raw[:] = wrench
         if self.payload is not None:
             raw -= self.payload(pose)
@@ -139,6 +145,7 @@ class WrenchConditioner:
             self._bias_sum += raw
             self._bias_count += 1
             self.bias[:] = self._bias_sum / self._bias_count
+            raw[:] = 0.0
             self.output[:] = 0.0
             return self.output
         raw -= self.bias

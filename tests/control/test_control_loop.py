@@ -20,6 +20,7 @@ from lerobot_ff.control import (
     SafetyStop,
     TelemetryLog,
     VelocityPlant,
+    WrenchConditioner,
 )
 from lerobot_ff.trajectory.reference import make_reference
 
@@ -113,6 +114,49 @@ def test_force_threshold_stops_the_robot_and_raises():
         loop.run_ticks(5)
     assert loop.telemetry.arrays()["limit_flags"][-1] & Limit.FORCE
     assert np.all(driver.plant.twist_command == 0.0)
+
+
+# ur_ff's default conditioning: 2 N / 0.2 N m dead band and a 20 Hz low-pass (UrFfConfig).
+ROBOT_CONDITIONING = {"deadband": (2.0, 0.2), "cutoff_hz": 20.0}
+
+
+@pytest.mark.parametrize(
+    "wrench, ticks, message",
+    [
+        ([0, 0, -121.9, 0, 0, 0], 1000, "external force 121.9 N exceeds force_threshold_n = 120.0 N"),
+        ([0, 0, 0, 0, 20.1, 0], 1000, "external torque 20.10 N m exceeds torque_threshold_nm = 20.0 N m"),
+        ([300.0, 0, 0, 0, 0, 0], 2, "external force 300.0 N exceeds"),  # a 4 ms spike
+        ([0, -200.0, 0, 0, 0, 0], 1000, "external force 200.0 N exceeds"),  # a step
+    ],
+    ids=["steady 121.9 N", "steady 20.1 N m", "300 N for 4 ms", "200 N step"],
+)
+def test_force_thresholds_act_on_the_measured_unfiltered_wrench(wrench, ticks, message):
+    """The stop looks at the bias-compensated wrench before low-pass and dead band (the first sample
+    above the threshold stops, no debounce) and names the measured value; the admittance law (and the
+    telemetry) keep the filtered wrench."""
+    conditioner = WrenchConditioner(**ROBOT_CONDITIONING)
+    loop, driver = make_loop(limits=SafetyLimits(stale_timeout_s=None), conditioner=conditioner)
+    loop.run_ticks(5)
+    driver.plant.external_wrench = lambda pose: np.array(wrench)
+    with pytest.raises(SafetyStop, match=message):
+        loop.run_ticks(ticks)
+    log = loop.telemetry.arrays()
+    assert log["limit_flags"][-1] & Limit.FORCE and len(log["t"]) == 6  # the first tick that saw it
+    assert np.abs(log["wrench"][-1]).max() < 0.25 * np.abs(wrench).max()  # what the law used: filtered
+    assert np.all(driver.plant.twist_command == 0.0)
+
+
+def test_force_threshold_ignores_the_bias_and_what_is_below_it():
+    bias = np.array([40.0, 0.0, 90.0, 0.0, 0.0, 0.0])  # 98 N of sensor offset, zeroed at reset
+    loop, driver = make_loop(
+        limits=SafetyLimits(stale_timeout_s=None),
+        conditioner=WrenchConditioner(bias_samples=5, **ROBOT_CONDITIONING),
+        wrench=lambda pose: bias,
+    )
+    loop.run_ticks(5)  # bias estimation
+    driver.plant.external_wrench = lambda pose: bias + [0.0, 0.0, -119.0, 0.0, 0.0, 19.9]
+    loop.run_ticks(500)  # 119 N and 19.9 N m beyond the bias: below both thresholds
+    assert not loop.safety.counts["FORCE"]
 
 
 def test_stale_reference_brings_the_robot_to_rest():
