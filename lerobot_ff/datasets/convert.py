@@ -12,6 +12,7 @@ Everything is validated before anything is written; the source is never modified
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from lerobot_ff.datasets.episode_fit import DEFAULT_SMOOTHING, LOOKAHEAD, MIN_FRAMES, TELEMETRY_SMOOTHING
@@ -89,8 +90,9 @@ def convert_dataset(
     Raises:
         DatasetConversionError: before writing anything, listing what is wrong: missing or
             unnamed action feature, NaN/inf actions (episode and frame), episodes shorter than
-            the spline needs, non-uniform timestamps, an unusable telemetry file, an output that
-            exists (without ``overwrite``) or overlaps the source, ``smoothing <= 0``.
+            the spline needs, non-uniform timestamps, a corrupt or inconsistent file (info.json,
+            data or meta/episodes parquet, stats.json, a telemetry .npz), an output that exists
+            (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0.
     """
     from lerobot.utils.constants import HF_LEROBOT_HOME
     from tqdm import tqdm
@@ -105,10 +107,15 @@ def convert_dataset(
     root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id
     output_root = Path(output_root)
     output_repo_id = output_repo_id or f"{repo_id}_{ACTION_SPACE}"
-    if not smoothing > 0:
+    if (
+        isinstance(smoothing, bool)
+        or not isinstance(smoothing, int | float)
+        or not (math.isfinite(smoothing) and smoothing > 0)
+    ):
         raise DatasetConversionError(
-            f"smoothing must be > 0, got {smoothing}: with the start tied at rest an unpenalised fit on "
-            "frame-rate actions is an unstable recursion"
+            f"smoothing must be a finite number > 0, got {smoothing!r}: with the start tied at rest an "
+            "unpenalised fit on frame-rate actions is an unstable recursion, and an infinite penalty "
+            "leaves no fit"
         )
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)

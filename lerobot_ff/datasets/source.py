@@ -1,18 +1,27 @@
-"""Read and validate the source LeRobot v3.0 dataset of pose actions, without writing to it."""
+"""Read and validate the source LeRobot v3.0 dataset of pose actions, without writing to it.
+
+Every file the conversion will read or rewrite is opened here first (info, data, meta/episodes,
+stats), so a corrupt one is a :class:`DatasetConversionError` naming it before anything is copied.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.datasets.errors import DatasetConversionError
 
 INFO_PATH = "meta/info.json"
+STATS_PATH = "meta/stats.json"
+EPISODES_DIR = "meta/episodes"
+DATA_COLUMNS = ("episode_index", "frame_index", "timestamp", "action")
 TIMESTAMP_TOLERANCE_S = 1e-4
 """Largest deviation of a frame timestamp from the uniform grid ``k / fps`` (LeRobot's default)."""
 MAX_REPORTED_PROBLEMS = 20
@@ -63,13 +72,42 @@ def read_info(root: Path) -> dict:
     path = root / INFO_PATH
     if not path.is_file():
         raise DatasetConversionError(f"no LeRobot dataset at {root}: {INFO_PATH} is missing")
-    info = json.loads(path.read_text())
+    info = read_json(path)
     if not str(info.get("codebase_version", "")).startswith("v3."):
         raise DatasetConversionError(
             f"{path} has codebase_version {info.get('codebase_version')!r}; expected a v3.x dataset "
             "(convert older datasets with lerobot's convert_dataset_v21_to_v30 first)"
         )
+    if "fps" not in info:
+        raise DatasetConversionError(f"{path} has no 'fps' (the frame rate, Hz, that sets the knot spacing)")
+    fps = info["fps"]
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not (math.isfinite(fps) and fps > 0):
+        raise DatasetConversionError(f"{path}: fps is {fps!r}; expected a positive finite number (Hz)")
     return info
+
+
+def read_json(path: Path) -> dict:
+    """The JSON object in ``path``; DatasetConversionError naming the file if it is not one."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise DatasetConversionError(f"{path} is not valid JSON ({error})") from None
+    if not isinstance(data, dict):
+        raise DatasetConversionError(f"{path} holds a JSON {type(data).__name__}; expected an object")
+    return data
+
+
+def read_parquet(path: Path, columns: tuple[str, ...]) -> pa.Table:
+    """``columns`` of the parquet file ``path``; DatasetConversionError naming the file if it is not
+    readable or lacks one of them."""
+    try:
+        names = pq.read_schema(path).names
+        missing = [column for column in columns if column not in names]
+        if missing:
+            raise DatasetConversionError(f"{path} lacks the column(s) {missing} (it has {names})")
+        return pq.read_table(path, columns=list(columns))
+    except (pa.ArrowException, OSError) as error:
+        raise DatasetConversionError(f"{path} is not a readable parquet file ({error})") from None
 
 
 def action_names_of(info: dict) -> list[str]:
@@ -136,6 +174,7 @@ def load_source(root: Path, min_frames: int) -> SourceDataset:
     info = read_info(root)
     action_names = action_names_of(info)
     fps = float(info["fps"])
+    declared_width = int(info["features"]["action"]["shape"][0])
     data_files = sorted(path.relative_to(root) for path in (root / "data").glob("*/*.parquet"))
     if not data_files:
         raise DatasetConversionError(
@@ -145,14 +184,19 @@ def load_source(root: Path, min_frames: int) -> SourceDataset:
     episodes: list[SourceEpisode] = []
     problems: list[str] = []
     for relative in data_files:
-        table = pq.read_table(
-            root / relative, columns=["episode_index", "frame_index", "timestamp", "action"]
-        )
+        table = read_parquet(root / relative, DATA_COLUMNS)
         episode_index = table.column("episode_index").to_numpy()
         frame_index = table.column("frame_index").to_numpy()
         timestamps = table.column("timestamp").to_numpy().astype(np.float64)
         action_column = table.column("action").combine_chunks()
-        actions = action_column.flatten().to_numpy().astype(np.float64).reshape(len(action_column), -1)
+        values = action_column.flatten().to_numpy().astype(np.float64)
+        width = len(values) // max(len(action_column), 1)
+        if width != declared_width or width * len(action_column) != len(values):
+            raise DatasetConversionError(
+                f"{root / relative}: the action column has {width} entries per frame; {INFO_PATH} declares "
+                f"shape ({declared_width},)"
+            )
+        actions = values.reshape(len(action_column), width)
         starts = np.flatnonzero(np.diff(episode_index, prepend=-1))
         for start, stop in zip(starts, np.append(starts[1:], len(episode_index)), strict=True):
             index = int(episode_index[start])
@@ -168,6 +212,9 @@ def load_source(root: Path, min_frames: int) -> SourceDataset:
     indices = [episode.index for episode in episodes]
     if len(set(indices)) != len(indices):
         problems.append(f"episode indices are not unique across data files: {indices}")
+    problems += _episode_index_problems(root, set(indices))
+    if (root / STATS_PATH).exists():
+        read_json(root / STATS_PATH)  # the writer rewrites it
     if problems:
         shown = problems[:MAX_REPORTED_PROBLEMS]
         more = len(problems) - len(shown)
@@ -180,3 +227,21 @@ def load_source(root: Path, min_frames: int) -> SourceDataset:
     return SourceDataset(
         root=root, info=info, action_names=action_names, episodes=episodes, data_files=data_files
     )
+
+
+def _episode_index_problems(root: Path, in_data: set[int]) -> list[str]:
+    """The episodes ``meta/episodes`` lists must be the ones ``data/`` holds (the writer rewrites
+    both): a problem per direction that differs."""
+    listed: set[int] = set()
+    for path in sorted((root / EPISODES_DIR).glob("*/*.parquet")):
+        listed.update(read_parquet(path, ("episode_index",)).column("episode_index").to_pylist())
+    problems = []
+    if listed - in_data:
+        problems.append(
+            f"{EPISODES_DIR} lists episode(s) {sorted(listed - in_data)} that data/ does not hold"
+        )
+    if in_data - listed:
+        problems.append(
+            f"data/ holds episode(s) {sorted(in_data - listed)} that {EPISODES_DIR} does not list"
+        )
+    return problems

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,16 +28,37 @@ class ReferenceLog:
 def load_reference_log(path: Path, duration_s: float, tolerance_s: float) -> ReferenceLog:
     """Load and validate ``t`` and ``x_d`` of a telemetry file covering ``[0, duration_s]``.
 
+    The file is read as a numpy ``.npz`` archive without pickle (telemetry holds numeric arrays).
+
     Raises:
-        DatasetConversionError: the file lacks ``t``/``x_d``, has the wrong shapes, non-finite
-            values, decreasing time, or does not cover the episode within ``tolerance_s``.
+        DatasetConversionError: the file is not a readable ``.npz`` (truncated, garbage, a pickle),
+            lacks ``t``/``x_d``, has the wrong shapes, non-finite values, decreasing time, or does
+            not cover the episode within ``tolerance_s``.
     """
-    with np.load(path) as data:
-        missing = [key for key in ("t", "x_d") if key not in data.files]
-        if missing:
-            raise DatasetConversionError(f"{path} lacks the arrays {missing} (has {data.files})")
-        t = np.asarray(data["t"], dtype=np.float64)
-        x_d = np.asarray(data["x_d"], dtype=np.float64)
+    if not zipfile.is_zipfile(path):
+        raise DatasetConversionError(
+            f"{path} is not a readable .npz telemetry file (not a zip archive: truncated or not numpy's savez)"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [key for key in ("t", "x_d") if key not in data.files]
+            if missing:
+                raise DatasetConversionError(f"{path} lacks the arrays {missing} (has {data.files})")
+            t = np.asarray(data["t"], dtype=np.float64)
+            x_d = np.asarray(data["x_d"], dtype=np.float64)
+    except DatasetConversionError:
+        raise
+    except ValueError as error:
+        if "pickle" not in str(error):
+            raise DatasetConversionError(f"{path} is not a readable .npz telemetry file ({error})") from None
+        raise DatasetConversionError(
+            f"{path} holds Python objects (pickled arrays); telemetry is numeric arrays and is read "
+            "without unpickling"
+        ) from None
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as error:
+        raise DatasetConversionError(
+            f"{path} is not a readable .npz telemetry file ({type(error).__name__}: {error})"
+        ) from None
     if t.ndim != 1 or x_d.shape != (len(t), 6) or len(t) < 2:
         raise DatasetConversionError(
             f"{path}: t has shape {t.shape} and x_d {x_d.shape}; expected (N,) and (N, 6) with N >= 2"

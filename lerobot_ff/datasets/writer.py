@@ -22,10 +22,7 @@ from lerobot.datasets.utils import serialize_dict
 from tqdm import tqdm
 
 from lerobot_ff.contracts import PROVENANCE_PATH
-from lerobot_ff.datasets.source import SourceDataset
-
-STATS_PATH = "meta/stats.json"
-EPISODES_DIR = "meta/episodes"
+from lerobot_ff.datasets.source import EPISODES_DIR, STATS_PATH, SourceDataset
 
 
 def episode_action_stats(labels: np.ndarray, feature: dict) -> dict[str, np.ndarray]:

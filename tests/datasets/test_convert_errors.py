@@ -149,7 +149,7 @@ def test_output_overlapping_the_source_is_refused_even_with_overwrite(make_datas
 
 def test_smoothing_must_be_positive(make_dataset, tmp_path):
     root = make_dataset("source", two_episodes())
-    with pytest.raises(DatasetConversionError, match="smoothing must be > 0"):
+    with pytest.raises(DatasetConversionError, match="smoothing must be a finite number > 0"):
         convert_dataset("test/src", root, tmp_path / "out", smoothing=0.0)
 
 
@@ -166,3 +166,137 @@ def test_cli_reports_the_error_and_exits_2(make_dataset, tmp_path, capsys):
     assert code == 2
     assert "episode 0: 1 frame(s) with NaN/inf actions, the first is frame 7" in capsys.readouterr().out
     assert not (tmp_path / "out").exists()
+
+
+# --- corrupt files: each is a DatasetConversionError naming the file and the problem -------------
+
+
+def truncate(path, keep=0.5):
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+
+
+def edit_info(root, edit):
+    path = root / "meta/info.json"
+    info = json.loads(path.read_text())
+    edit(info)
+    path.write_text(json.dumps(info, indent=4))
+
+
+def valid_telemetry(root):
+    t = np.arange(0, 1.4, 0.002)
+    write_telemetry(root, t=t, x_d=np.tile([0.45, -0.1, 0.3, 0.0, 3.0, 0.0], (len(t), 1)))
+
+
+def truncated_telemetry(root):
+    valid_telemetry(root)
+    truncate(telemetry_path(root, 0))
+
+
+def garbage_telemetry(root):
+    path = telemetry_path(root, 0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(b"\x80\x04 this is not a numpy file" * 20)  # starts like a pickle
+
+
+def pickled_telemetry(root):
+    path = telemetry_path(root, 0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, t=np.array([{"t": 0.0}], dtype=object), x_d=np.zeros((2, 6)))
+
+
+def drop_episode_from_data(root):
+    path = root / "data/chunk-000/file-000.parquet"
+    table = pq.read_table(path)
+    keep = pa.compute.equal(table.column("episode_index"), 0)
+    pq.write_table(table.filter(keep), path)
+
+
+def drop_timestamp_column(root):
+    path = root / "data/chunk-000/file-000.parquet"
+    table = pq.read_table(path)
+    pq.write_table(table.drop_columns(["timestamp"]), path)
+
+
+def declare_eight_action_columns(info):
+    info["features"]["action"]["shape"] = [8]
+    info["features"]["action"]["names"] = [*info["features"]["action"]["names"], "extra.pos"]
+
+
+CORRUPT = {
+    "truncated telemetry npz": (
+        truncated_telemetry,
+        r"meta/ff_telemetry/episode_000000.npz.* not a readable",
+    ),
+    "garbage telemetry": (garbage_telemetry, r"episode_000000.npz.* not a readable .npz"),
+    "pickled telemetry": (pickled_telemetry, r"episode_000000.npz.* holds Python objects"),
+    "truncated data parquet": (
+        lambda root: truncate(root / "data/chunk-000/file-000.parquet"),
+        r"data/chunk-000/file-000.parquet.* not a readable parquet file",
+    ),
+    "data parquet without timestamp": (
+        drop_timestamp_column,
+        r"file-000.parquet lacks the column\(s\) \['timestamp'\]",
+    ),
+    "info.json not JSON": (
+        lambda root: (root / "meta/info.json").write_text('{"fps": 30, "features": '),
+        r"meta/info.json is not valid JSON",
+    ),
+    "no fps": (lambda root: edit_info(root, lambda info: info.pop("fps")), r"meta/info.json has no 'fps'"),
+    "fps 0": (
+        lambda root: edit_info(root, lambda info: info.update(fps=0)),
+        r"meta/info.json: fps is 0; expected a positive finite number",
+    ),
+    "fps a string": (
+        lambda root: edit_info(root, lambda info: info.update(fps="30")),
+        r"meta/info.json: fps is '30'; expected a positive finite number",
+    ),
+    "episode missing from the data": (
+        drop_episode_from_data,
+        r"meta/episodes lists episode\(s\) \[1\] that data/ does not hold",
+    ),
+    "action shape (8,) over 7 columns": (
+        lambda root: edit_info(root, declare_eight_action_columns),
+        r"data/chunk-000/file-000.parquet: the action column has 7 entries per frame; meta/info.json declares shape \(8,\)",
+    ),
+    "truncated meta/episodes": (
+        lambda root: truncate(root / "meta/episodes/chunk-000/file-000.parquet"),
+        r"meta/episodes/chunk-000/file-000.parquet.* not a readable parquet file",
+    ),
+    "stats.json not JSON": (
+        lambda root: (root / "meta/stats.json").write_text("{"),
+        r"meta/stats.json is not valid JSON",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CORRUPT))
+def test_corrupt_dataset_is_a_conversion_error_before_any_staging_copy(
+    case, make_dataset, tmp_path, monkeypatch, capsys
+):
+    import lerobot_ff.datasets.writer as writer
+
+    def no_staging(*args, **kwargs):
+        raise AssertionError("the staging copy started before the source was validated")
+
+    mutate, message = CORRUPT[case]
+    root = make_dataset("source", two_episodes())
+    mutate(root)
+    digest = tree_digest(root)
+    monkeypatch.setattr(writer.shutil, "copytree", no_staging)
+    with pytest.raises(DatasetConversionError, match=message) as error:
+        convert_dataset("test/bad", root, tmp_path / "out")
+    assert "allow_pickle" not in str(error.value)
+    code = main(
+        ["convert", "--repo-id", "test/bad", "--root", str(root), "--output-root", str(tmp_path / "out")]
+    )
+    assert code == 2 and re.search(message, capsys.readouterr().out)
+    assert tree_digest(root) == digest
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["source"]
+
+
+@pytest.mark.parametrize("smoothing", [np.inf, np.nan, -1.0])
+def test_smoothing_must_be_finite_and_positive(smoothing, make_dataset, tmp_path):
+    root = make_dataset("source", two_episodes())
+    with pytest.raises(DatasetConversionError, match=r"smoothing must be a finite number > 0, got"):
+        convert_dataset("test/src", root, tmp_path / "out", smoothing=smoothing)
