@@ -8,6 +8,7 @@ import importlib
 BENCHMARKS: dict[str, str] = {
     "control": "lerobot_ff.benchmarks.control",
     "fit": "lerobot_ff.benchmarks.fit",
+    "fuzz": "lerobot_ff.benchmarks.fuzz",
     "sim": "lerobot_ff.benchmarks.sim",
 }
 

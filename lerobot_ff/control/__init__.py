@@ -6,7 +6,14 @@ from lerobot_ff.control.admittance import AdmittanceController, critical_damping
 from lerobot_ff.control.driver import Driver, DriverError, Gripper, RobotState
 from lerobot_ff.control.loop import ControlLoop, ControlLoopError, RealTimeRunner, TickResult, wait_until
 from lerobot_ff.control.plant import PlantDriver, VelocityPlant
-from lerobot_ff.control.safety import Limit, SafetyLayer, SafetyLimits, SafetyStop
+from lerobot_ff.control.safety import (
+    Limit,
+    LimitAudit,
+    SafetyLayer,
+    SafetyLimits,
+    SafetyStop,
+    audit_telemetry,
+)
 from lerobot_ff.control.telemetry import TelemetryLog
 from lerobot_ff.control.wrench import WrenchConditioner, payload_gravity
 
@@ -18,6 +25,7 @@ __all__ = [
     "DriverError",
     "Gripper",
     "Limit",
+    "LimitAudit",
     "PlantDriver",
     "RealTimeRunner",
     "RobotState",
@@ -28,6 +36,7 @@ __all__ = [
     "TickResult",
     "VelocityPlant",
     "WrenchConditioner",
+    "audit_telemetry",
     "critical_damping",
     "gain_matrix",
     "payload_gravity",

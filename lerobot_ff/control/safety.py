@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -349,3 +349,122 @@ class SafetyLayer:
                 (-self._braking_speed(ahead - self._low[axis]), self._braking_speed(self._high[axis] - ahead))
             )
         return box
+
+
+REST_FLAGS = int(Limit.NONFINITE | Limit.STALE | Limit.FORCE | Limit.REFERENCE)
+"""Flags of ticks on which the command is rest: it may only slow down."""
+
+
+@dataclass
+class LimitAudit:
+    """What :func:`audit_telemetry` found: ticks on which a documented limit did not hold, and peaks.
+
+    ``breaches`` counts ticks per check (all must stay 0): ``nonfinite`` command, ``linear_speed``
+    / ``angular_speed`` above the speed or step cap, ``linear_acceleration`` /
+    ``angular_acceleration`` (change from the previous tick's command above a dt), ``workspace``
+    (measured TCP outside the box by more than the tolerance), ``reference_workspace`` (``x_d``
+    likewise), ``rest_speedup`` (a rest tick whose command is faster than the one before),
+    ``gripper`` (``gripper_d`` outside [0, 1]). ``peaks`` holds the largest value of each measure
+    (m/s, rad/s, m/s^2, rad/s^2, m beyond the box) for the report.
+    """
+
+    ticks: int = 0
+    breaches: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(
+            (
+                "nonfinite",
+                "linear_speed",
+                "angular_speed",
+                "linear_acceleration",
+                "angular_acceleration",
+                "workspace",
+                "reference_workspace",
+                "rest_speedup",
+                "gripper",
+            ),
+            0,
+        )
+    )
+    peaks: dict[str, float] = field(
+        default_factory=lambda: dict.fromkeys(
+            (
+                "linear_speed_mps",
+                "angular_speed_radps",
+                "linear_acceleration_mps2",
+                "angular_acceleration_radps2",
+                "tcp_outside_box_m",
+                "reference_outside_box_m",
+            ),
+            0.0,
+        )
+    )
+
+    @property
+    def total_breaches(self) -> int:
+        return sum(self.breaches.values())
+
+
+def audit_telemetry(
+    rows: dict[str, np.ndarray],
+    limits: SafetyLimits,
+    dt: float,
+    previous_command: np.ndarray | None = None,
+    box_tolerance_m: float = 5e-4,
+    audit: LimitAudit | None = None,
+) -> LimitAudit:
+    """Check every tick of a telemetry log (the fields of ``TelemetryLog.arrays``) against ``limits``.
+
+    ``previous_command`` (6,) is the command of the tick before the first row (None: the log starts
+    at rest, as after ``ControlLoop.reset``). ``box_tolerance_m`` is how far outside the workspace
+    the measured TCP and the reference may be (m). Counts add up in ``audit`` when given (logs
+    checked in chunks); returns it.
+    """
+    audit = audit or LimitAudit()
+    command = rows["command"]
+    if not len(command):
+        return audit
+    before = np.zeros(6) if previous_command is None else np.asarray(previous_command, float)
+    previous = np.vstack([before, command[:-1]])
+    change = np.abs(command - previous)
+    caps = (
+        min(limits.max_linear_speed_mps, limits.max_step_m / dt),
+        min(limits.max_angular_speed_radps, limits.max_step_rad / dt),
+    )
+    budgets = (limits.max_linear_accel_mps2 * dt, limits.max_angular_accel_radps2 * dt)
+    tolerance = 1e-9
+    with np.errstate(invalid="ignore", over="ignore"):
+        speeds = [np.linalg.norm(command[:, 0:3], axis=1), np.linalg.norm(command[:, 3:6], axis=1)]
+        before_speeds = [np.linalg.norm(previous[:, 0:3], axis=1), np.linalg.norm(previous[:, 3:6], axis=1)]
+        changes = [np.linalg.norm(change[:, 0:3], axis=1), np.linalg.norm(change[:, 3:6], axis=1)]
+        low, high = np.asarray(limits.workspace_min_m), np.asarray(limits.workspace_max_m)
+        outside = {
+            name: np.maximum(np.max(low - rows[key][:, :3], axis=1), np.max(rows[key][:, :3] - high, axis=1))
+            for name, key in (("workspace", "x"), ("reference_workspace", "x_d"))
+        }
+        rest = (rows["limit_flags"] & REST_FLAGS) != 0
+        breaches = {
+            "nonfinite": ~np.isfinite(command).all(axis=1),
+            "linear_speed": ~(speeds[0] <= caps[0] + tolerance),
+            "angular_speed": ~(speeds[1] <= caps[1] + tolerance),
+            "linear_acceleration": ~(changes[0] <= budgets[0] + tolerance),
+            "angular_acceleration": ~(changes[1] <= budgets[1] + tolerance),
+            "workspace": ~(outside["workspace"] <= box_tolerance_m),
+            "reference_workspace": ~(outside["reference_workspace"] <= box_tolerance_m),
+            "rest_speedup": rest
+            & ((speeds[0] > before_speeds[0] + tolerance) | (speeds[1] > before_speeds[1] + tolerance)),
+            "gripper": ~((rows["gripper_d"] >= 0.0) & (rows["gripper_d"] <= 1.0)),
+        }
+    for name, failed in breaches.items():
+        audit.breaches[name] += int(np.count_nonzero(failed))
+    peaks = (
+        ("linear_speed_mps", speeds[0]),
+        ("angular_speed_radps", speeds[1]),
+        ("linear_acceleration_mps2", changes[0] / dt),
+        ("angular_acceleration_radps2", changes[1] / dt),
+        ("tcp_outside_box_m", outside["workspace"]),
+        ("reference_outside_box_m", outside["reference_workspace"]),
+    )
+    for name, values in peaks:
+        audit.peaks[name] = max(audit.peaks[name], float(np.nanmax(values)))
+    audit.ticks += len(command)
+    return audit

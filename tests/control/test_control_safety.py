@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lerobot_ff.control import Limit, SafetyLayer, SafetyLimits
+from lerobot_ff.control import Limit, SafetyLayer, SafetyLimits, audit_telemetry
 
 LIMITS = SafetyLimits(
     workspace_min_m=(-0.5, -0.5, 0.0),
@@ -269,3 +269,45 @@ def test_nonfinite_inputs_are_flagged():
 def test_bad_limits_are_rejected(kwargs, message):
     with pytest.raises(ValueError, match=message):
         SafetyLimits(**kwargs)
+
+
+def rows_of(commands, x=None, x_d=None, flags=None, gripper=None):
+    n = len(commands)
+    inside = np.tile([0.0, 0.0, 0.4, 0.0, 3.1, 0.0], (n, 1))
+    return {
+        "command": np.array(commands, float),
+        "x": inside if x is None else np.array(x, float),
+        "x_d": inside if x_d is None else np.array(x_d, float),
+        "limit_flags": np.zeros(n, int) if flags is None else np.array(flags),
+        "gripper_d": np.zeros(n) if gripper is None else np.array(gripper, float),
+    }
+
+
+def test_audit_finds_each_kind_of_breach_once():
+    """The fuzz benchmark's judge: a log that keeps every limit is clean, and each broken limit is
+    counted on the tick that broke it."""
+    a = LIMITS.max_linear_accel_mps2 * DT
+    ramp = [[a * k, 0, 0, 0, 0, 0] for k in range(1, 6)]
+    assert audit_telemetry(rows_of(ramp), LIMITS, DT).total_breaches == 0
+    cap = min(LIMITS.max_linear_speed_mps, LIMITS.max_step_m / DT)
+    cases = {
+        "nonfinite": (rows_of([ramp[0], [np.nan] * 6]), None),
+        "linear_speed": (rows_of([[cap + a / 2, 0, 0, 0, 0, 0]]), [cap, 0, 0, 0, 0, 0]),
+        "linear_acceleration": (rows_of([ramp[0], ramp[2]]), None),
+        "angular_acceleration": (rows_of([[0, 0, 0, 0, 0, 0.5]]), None),
+        "workspace": (rows_of(ramp[:2], x=[[0.0, 0.0, 0.4, 0, 3.1, 0], [0.5006, 0.0, 0.4, 0, 3.1, 0]]), None),
+        "reference_workspace": (rows_of(ramp[:1], x_d=[[0.0, 0.0, -0.001, 0, 3.1, 0]]), None),
+        "rest_speedup": (rows_of(ramp[:2], flags=[0, int(Limit.STALE)]), None),
+        "gripper": (rows_of(ramp[:1], gripper=[1.01]), None),
+    }
+    for expected, (rows, before) in cases.items():
+        audit = audit_telemetry(rows, LIMITS, DT, previous_command=before)
+        found = {name: count for name, count in audit.breaches.items() if count}
+        if expected == "nonfinite":  # a NaN command fails every comparison too
+            assert found["nonfinite"] == 1 and found["linear_speed"] == 1, found
+        else:
+            assert found == {expected: 1}, (expected, found)
+    chunked = audit_telemetry(rows_of(ramp[:2]), LIMITS, DT)
+    audit_telemetry(rows_of(ramp[2:]), LIMITS, DT, previous_command=np.array(ramp[1]), audit=chunked)
+    assert chunked.ticks == 5 and chunked.total_breaches == 0
+    assert chunked.peaks["linear_acceleration_mps2"] == pytest.approx(LIMITS.max_linear_accel_mps2)
