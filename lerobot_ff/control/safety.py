@@ -355,6 +355,27 @@ REST_FLAGS = int(Limit.NONFINITE | Limit.STALE | Limit.FORCE | Limit.REFERENCE)
 """Flags of ticks on which the command is rest: it may only slow down."""
 
 
+AUDIT_CHECKS = (
+    "nonfinite",
+    "linear_speed",
+    "angular_speed",
+    "linear_acceleration",
+    "angular_acceleration",
+    "workspace",
+    "reference_workspace",
+    "rest_speedup",
+    "gripper",
+)
+AUDIT_PEAKS = (
+    "linear_speed_mps",
+    "angular_speed_radps",
+    "linear_acceleration_mps2",
+    "angular_acceleration_radps2",
+    "tcp_outside_box_m",
+    "reference_outside_box_m",
+)
+
+
 @dataclass
 class LimitAudit:
     """What :func:`audit_telemetry` found: ticks on which a documented limit did not hold, and peaks.
@@ -369,35 +390,8 @@ class LimitAudit:
     """
 
     ticks: int = 0
-    breaches: dict[str, int] = field(
-        default_factory=lambda: dict.fromkeys(
-            (
-                "nonfinite",
-                "linear_speed",
-                "angular_speed",
-                "linear_acceleration",
-                "angular_acceleration",
-                "workspace",
-                "reference_workspace",
-                "rest_speedup",
-                "gripper",
-            ),
-            0,
-        )
-    )
-    peaks: dict[str, float] = field(
-        default_factory=lambda: dict.fromkeys(
-            (
-                "linear_speed_mps",
-                "angular_speed_radps",
-                "linear_acceleration_mps2",
-                "angular_acceleration_radps2",
-                "tcp_outside_box_m",
-                "reference_outside_box_m",
-            ),
-            0.0,
-        )
-    )
+    breaches: dict[str, int] = field(default_factory=lambda: dict.fromkeys(AUDIT_CHECKS, 0))
+    peaks: dict[str, float] = field(default_factory=lambda: dict.fromkeys(AUDIT_PEAKS, 0.0))
 
     @property
     def total_breaches(self) -> int:
