@@ -20,7 +20,7 @@ PACKAGE = Path(lerobot_ff.__file__).parent
 ALLOWED = {
     "contracts": set(),
     "rendezvous": set(),
-    "trajectory": set(),
+    "trajectory": {"contracts"},  # what a pose is (check_pose)
     "control": {"trajectory", "contracts"},
     "processors": {"trajectory", "contracts"},
     "datasets": {"trajectory", "contracts"},

@@ -8,7 +8,8 @@ mode a point arriving before the curve has used the newest one replaces it). ``r
 when the reference comes to rest at its last target. ``sample`` is called at the control rate
 (500 Hz): it uses no scipy ``Rotation`` and returns fresh arrays that the caller may keep or modify.
 
-Bad input (wrong shape, non-finite values) raises ``ValueError`` and leaves the reference as it was.
+Bad input (not a pose by :func:`lerobot_ff.contracts.check_pose`: wrong shape or type, non-finite
+values) raises ``ValueError`` and leaves the reference as it was.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
+from lerobot_ff.contracts import check_pose
 from lerobot_ff.trajectory.bspline import StreamingBSpline
 from lerobot_ff.trajectory.finite_difference import StreamDifferentiator
 from lerobot_ff.trajectory.so3 import (
@@ -66,15 +68,6 @@ class Reference(Protocol):
         """Time (s) from which ``sample`` rests at the last target (zero twist) until the next update."""
 
 
-def _check_pose(pose) -> np.ndarray:
-    pose = np.array(pose, dtype=float)
-    if pose.shape != (6,):
-        raise ValueError(f"pose must have shape (6,) [x, y, z, rx, ry, rz] (m, rad), got {pose.shape}")
-    if not np.all(np.isfinite(pose)):
-        raise ValueError(f"pose must be finite, got {pose}")
-    return pose
-
-
 def _check_time(t: float) -> float:
     t = float(t)
     if not math.isfinite(t):
@@ -114,7 +107,7 @@ class _ReferenceBase:
 
     def offer(self, t: float, pose) -> Accepted:
         """Stored as an update (only spline mode decides otherwise); returns the pose given."""
-        pose = _check_pose(pose)
+        pose = check_pose(pose)
         self.update(t, pose)
         return Accepted(pose)
 
@@ -126,12 +119,12 @@ class PositionReference(_ReferenceBase):
         self._pose = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        self._pose = _check_pose(pose)
+        self._pose = check_pose(pose)
         self._last_update_time = None
         self._last_change_time = float(t)
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         self._pose = _unwrap_against(pose, self._pose)
         self._last_update_time = self._last_change_time = t
 
@@ -159,14 +152,14 @@ class FiniteDifferenceReference(_ReferenceBase):
         self._velocity = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        pose = _check_pose(pose)
+        pose = check_pose(pose)
         self._previous, self._target = pose, pose.copy()
         self._velocity[:] = 0.0
         self._last_update_time = None
         self._last_change_time = float(t) - self.period_s  # at rest from t
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         previous = self._target
         target = _unwrap_against(pose, previous)
         self._velocity[:3] = (target[:3] - previous[:3]) / self.period_s
@@ -218,20 +211,20 @@ class SplineReference(_ReferenceBase):
         return self.spline.rest_time
 
     def reset(self, pose, t: float) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         self.spline.reset(pose, t)
         self._last_point = pose
         self._last_update_time = None
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         self._last_point = self.spline.push(_unwrap_against(pose, self._last_point))
         self._last_update_time = t
 
     def replace_last(self, t: float, pose) -> None:
         """Like :meth:`update`, but ``pose`` replaces the newest control point, which no sample may have
         used yet (:meth:`StreamingBSpline.replace_last`); ``ValueError`` otherwise, nothing changed."""
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         previous = self.spline.point(self.spline.last_index - 1)
         self._last_point = self.spline.replace_last(_unwrap_against(pose, previous))
         self._last_update_time = t
@@ -241,7 +234,7 @@ class SplineReference(_ReferenceBase):
         replaces it (the curve stays C2, the latest pose wins), any other is appended. If the curve
         had come to rest before ``t``'s knot interval, the knot grid first restarts at rest there, at
         ``t``. Returns the point stored (clipped by ``max_point_step``, unwrapped)."""
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         spline = self.spline
         restarted = spline.last_index < spline.knot_index(t) - 1
         if restarted:
@@ -282,14 +275,14 @@ class StreamReference(_ReferenceBase):
         self._velocity = np.zeros(6)
 
     def reset(self, pose, t: float) -> None:
-        self._pose = _check_pose(pose)
+        self._pose = check_pose(pose)
         self._velocity[:] = 0.0
         self.differentiator.reset()
         self._last_update_time = None
         self._last_change_time = float(t) - self.max_gap_s  # at rest from t
 
     def update(self, t: float, pose) -> None:
-        pose, t = _check_pose(pose), _check_time(t)
+        pose, t = check_pose(pose), _check_time(t)
         pose = _unwrap_against(pose, self._pose)
         self._velocity = self.differentiator.update(t, pose)
         self._pose = pose

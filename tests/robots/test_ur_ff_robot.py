@@ -164,13 +164,13 @@ def test_action_validation(fake_ur, tmp_path):
     robot.connect()
     try:
         home = pose_of(robot.get_observation())
-        with pytest.raises(ValueError, match=r"lacks \['rz.pos'\]"):
+        with pytest.raises(ValueError, match=r"missing \['rz.pos'\]"):
             robot.send_action({key: 0.1 for key in POSE_KEYS[:5]})
         with pytest.raises(ValueError, match="unknown action keys"):
             robot.send_action({**action(home), "torque": 1.0})
-        with pytest.raises(ValueError, match=r"action\['y.pos'\] is nan; actions must be finite"):
+        with pytest.raises(ValueError, match=r"action\['y.pos'\] is nan; it must be finite"):
             robot.send_action({**action(home), "y.pos": float("nan")})
-        with pytest.raises(ValueError, match="must be a number"):
+        with pytest.raises(ValueError, match="must be a real number, got str"):
             robot.send_action({**action(home), "x.pos": "far"})
         assert robot.loop.reference.last_update_time is None  # nothing reached the reference
         # lerobot-rollout's return-home sends the observation's *.pos keys: extra keys are ignored
@@ -183,6 +183,25 @@ def test_action_validation(fake_ur, tmp_path):
         assert accepted["z.pos"] == 0.6 and accepted[GRIPPER_KEY] == 1.0
         # RTC zero padding: an all-zero pose repeats the previous action
         assert robot.send_action(action(np.zeros(6), 0.0)) == accepted
+        assert not robot.runner.error
+    finally:
+        robot.disconnect()
+
+
+@pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
+def test_all_zero_first_action_holds_the_measured_pose_in_real_time(fake_ur, tmp_path, mode):
+    robot = make_robot(fake_ur, tmp_path, reference_mode=mode)
+    robot.connect()
+    try:
+        start = fake_ur.plant.pose.copy()
+        accepted = None
+        for _ in range(20):  # 0.67 s at 30 fps
+            accepted = robot.send_action(action(np.zeros(6), 0.0))
+            time.sleep(1 / FPS)
+        np.testing.assert_allclose(pose_of(accepted), start, atol=1e-6)
+        assert GRIPPER_KEY not in accepted  # no gripper command either
+        assert np.linalg.norm(fake_ur.plant.pose[:3] - start[:3]) < 1e-3
+        assert np.linalg.norm(fake_ur.plant.pose[3:] - start[3:]) < 1e-3
         assert not robot.runner.error
     finally:
         robot.disconnect()
@@ -229,6 +248,10 @@ def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
         t0 = robot.now()
         robot.start_episode(0, t0)
         start = pose_of(robot.get_observation())
+        with pytest.raises(ValueError, match=r"stream pose\[0\] must be a real number, got str"):
+            robot.feed_stream(None, [str(v) for v in start])
+        with pytest.raises(ValueError, match=r"gripper must be a real number, got bool"):
+            robot.feed_stream(None, start, gripper=True)
         last_feed = None
         for k in range(1, 100):  # a 100 Hz device moving at 0.05 m/s
             sample = start.copy()
@@ -376,7 +399,7 @@ def test_arbitrary_action_streams_never_exceed_limits(connected, stream):
         time.sleep(0.004)
     assert robot.runner.error is None and robot.runner.running
     log = robot.loop.telemetry.arrays()
-    command, flags = log["command"], log["limit_flags"]
+    command = log["command"]
     limits = robot.limits
     assert np.all(np.isfinite(command))
     dt = 1.0 / robot.config.control_rate_hz
@@ -388,12 +411,8 @@ def test_arbitrary_action_streams_never_exceed_limits(connected, stream):
         np.linalg.norm(command[:, 3:], axis=1).max()
         <= min(limits.max_angular_speed_radps, limits.max_step_rad / dt) + 1e-9
     )
-    steps = np.diff(command, axis=0)
-    hard_clamp = (flags[1:] & Limit.WORKSPACE) != 0
-    assert (
-        np.linalg.norm(steps[~hard_clamp, :3], axis=1).max(initial=0)
-        <= limits.max_linear_accel_mps2 * dt + 1e-9
-    )
+    steps = np.diff(command, axis=0)  # every tick, WORKSPACE-flagged or not
+    assert np.linalg.norm(steps[:, :3], axis=1).max(initial=0) <= limits.max_linear_accel_mps2 * dt + 1e-9
     assert np.linalg.norm(steps[:, 3:], axis=1).max(initial=0) <= limits.max_angular_accel_radps2 * dt + 1e-9
     sent = np.array(fake_ur.twists)  # what reached the robot
     assert np.linalg.norm(sent[:, :3], axis=1).max() <= limits.max_linear_speed_mps + 1e-9
