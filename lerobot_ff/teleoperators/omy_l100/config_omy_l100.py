@@ -33,16 +33,19 @@ class OmyL100Config(TeleoperatorConfig):
     engage_max_distance_m: float | None = 0.10
     engage_max_angle_rad: float | None = 0.5
 
-    # Calibration (lerobot-calibrate --teleop.type=omy_l100): the joint angles (deg, joint1..6) of
-    # the pose held in step 1 (URDF zero: arm upright), the robot TCP pose (m, rotation vector rad,
-    # robot base frame) the handle is aligned with in step 2, and the robot base-frame direction of
-    # the straight stroke made in step 3.
-    calibration_pose_deg: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    # Calibration (lerobot-calibrate --teleop.type=omy_l100, or the first connect without a file):
+    # the robot TCP pose (m, rotation vector rad, robot base frame) the handle is aligned with, and
+    # the robot base-frame direction of the straight stroke that follows. The joint zero is the
+    # motors' factory zero (nothing written); calibrate_zero adds a first step for an arm whose zero
+    # is off: hold the arm at calibration_pose_deg (deg, joint1..6; the URDF zero is the arm upright)
+    # and the homing offsets that make it read so are written to the motors.
     calibration_robot_pose: tuple[float, ...] = (0.4, 0.0, 0.3, 3.141592653589793, 0.0, 0.0)
     calibration_stroke_direction: tuple[float, ...] = (1.0, 0.0, 0.0)
+    calibrate_zero: bool = False
+    calibration_pose_deg: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
-    # Trigger (joint 7) as a spring: current-based position mode, goal current and limit in the
-    # motor's units (XC330: 1 mA).
+    # Trigger (joint 7) as a spring holding its released position: current-based position mode,
+    # goal current and limit in the motor's units (XC330: 1 mA).
     trigger_goal_current: int = 60
     trigger_current_limit: int = 100
 

@@ -1,11 +1,13 @@
 """Forward kinematics of the ROBOTIS OMY-L100 leader arm (pure numpy).
 
-The joint origins and axes are the numbers of ROBOTIS' description, file
-``open_manipulator_description/urdf/omy_l100/omy_l100_arm.urdf.xacro`` in
-github.com/ROBOTIS-GIT/open_manipulator (read at commits dfc29ab and d4a9f71, identical numbers).
+The joint origins and axes, the handle point and the link masses and centres of mass
+(``<inertial>`` of link1..link7) are the numbers of ROBOTIS' description, file
+``open_manipulator_description/urdf/omy_l100/omy_l100_arm.urdf.xacro`` of
+github.com/ROBOTIS-GIT/open_manipulator: main branch at commit
+3fd6fa94727f863deec52d4f461f39a5fe4d2b10 (2025-12-12; the file last changed in 83dddc9, 2025-09-04),
+the same numbers on the ``feature-urdf`` branch at 29b52de15fead1fcd4856e79e2e534cfe834b91a.
 Every joint origin there has ``rpy="0 0 0"``, so a joint transform is a translation followed by a
-rotation about the joint axis. Angles in rad, lengths in m. The link masses and centres of mass
-(``<inertial>`` of link1..link7) come from the same file (commit dfc29ab).
+rotation about the joint axis. Angles in rad, lengths in m.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Pure maps of the OMY-L100 leader: encoder ticks to joint angles, leader to robot frame, clutch.
+"""Pure maps of the OMY-L100 leader: encoder ticks to joint angles, leader to robot frame, pose gaps.
 
 No LeRobot, no Dynamixel: everything here is numpy/scipy and testable on its own.
 
@@ -11,8 +11,6 @@ handle frame to the robot's tool frame (``tool_rotvec``). The *mapped* pose of t
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 
@@ -24,7 +22,10 @@ MIN_STROKE_M = 0.05  # shortest horizontal calibration stroke that gives a usabl
 
 
 def ticks_to_radians(ticks: np.ndarray, resolution: int) -> np.ndarray:
-    """Joint angles (rad) from Present_Position ticks; half a turn (resolution/2) is 0 rad."""
+    """Joint angles (rad) from Present_Position ticks; half a turn (resolution/2) is 0 rad.
+
+    ROBOTIS' own stack reads the OMY-L100 the same way (ticks x 0.0015339808 - pi at 4096 ticks per
+    turn), with the homing offsets the motors hold: tick 2048 is the URDF's zero."""
     return (np.asarray(ticks, dtype=float) - resolution // 2) * (TWO_PI / resolution)
 
 
@@ -36,8 +37,9 @@ def radians_to_ticks(angles_rad: np.ndarray, resolution: int) -> np.ndarray:
 
 
 def homing_offsets_for_pose(raw_ticks: np.ndarray, pose_rad: np.ndarray, resolution: int) -> np.ndarray:
-    """Homing offsets (ticks) so that the arm, now at ``raw_ticks`` (read with zero homing offset),
-    reads ``pose_rad`` through :func:`ticks_to_radians`. Dynamixel: Present = actual + Homing_Offset."""
+    """Homing offsets (ticks) so that the arm, whose shafts contribute ``raw_ticks`` (Present_Position
+    minus the Homing_Offset it holds), reads ``pose_rad`` through :func:`ticks_to_radians`.
+    Dynamixel: Present_Position = actual position + Homing_Offset."""
     raw_ticks = np.asarray(raw_ticks, dtype=np.int64)
     pose_rad = np.asarray(pose_rad, dtype=float)
     if raw_ticks.shape != pose_rad.shape:
@@ -45,19 +47,6 @@ def homing_offsets_for_pose(raw_ticks: np.ndarray, pose_rad: np.ndarray, resolut
             f"raw_ticks {raw_ticks.shape} and pose_rad {pose_rad.shape} must have the same shape"
         )
     return radians_to_ticks(pose_rad, resolution) - raw_ticks
-
-
-def goal_currents(
-    torques_nm: np.ndarray,
-    torque_constants_nm_per_a: np.ndarray,
-    units_a: np.ndarray,
-    limit_a: float,
-) -> np.ndarray:
-    """Goal_Current values (int64, the motors' units ``units_a`` A) for joint torques (n,) N·m: torque /
-    torque constant (N·m/A), clipped to +-``limit_a`` A, rounded. Signs follow the joint angles: a
-    Dynamixel's Drive_Mode reverse bit turns Goal_Current the way it turns Present_Position."""
-    currents_a = np.clip(np.asarray(torques_nm, dtype=float) / torque_constants_nm_per_a, -limit_a, limit_a)
-    return np.rint(currents_a / units_a).astype(np.int64)
 
 
 def trigger_fraction(ticks: float, open_ticks: float, closed_ticks: float) -> float:
@@ -142,58 +131,3 @@ def check_engage(
             + f"). Mapped pose {np.round(mapped_pose, 3).tolist()}, robot pose {np.round(robot_pose, 3).tolist()}:"
             " move the leader towards the robot's pose and engage again."
         )
-
-
-def relative_target(
-    mapped_pose: np.ndarray,
-    mapped_at_engage: np.ndarray,
-    anchor_pose: np.ndarray,
-    translation_scale: float,
-) -> np.ndarray:
-    """Robot target (6,) after engaging: the anchor moved by the leader's motion since engaging.
-
-    Translation: ``p_anchor + s (p - p_engage)``; rotation: ``R R_engage^T R_anchor`` (the leader's
-    base-frame rotation since engaging applied to the anchor), so the target's angular velocity equals
-    the mapped pose's and its linear velocity is ``s`` times the mapped pose's.
-    """
-    position = anchor_pose[:3] + translation_scale * (mapped_pose[:3] - mapped_at_engage[:3])
-    rotation = compose_rotvec(rotvec_difference(mapped_pose[3:], mapped_at_engage[3:]), anchor_pose[3:])
-    return np.concatenate([position, rotation])
-
-
-class Decimator:
-    """Passes the first sample of each ``1/rate_hz`` time bin (``rate_hz=None``: every sample).
-
-    Bins are counted from the first sample, so the average pass rate is ``rate_hz`` whenever the
-    input is faster, without drift (the paper's 5/15/60/500 Hz device-rate study).
-    """
-
-    def __init__(self, rate_hz: float | None):
-        if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0):
-            raise ValueError(f"rate_hz must be a positive number of Hz or None, got {rate_hz}")
-        self.rate_hz = rate_hz
-        self.reset()
-
-    def reset(self) -> None:
-        self._t0: float | None = None
-        self._last_bin = -1
-
-    def __call__(self, t: float) -> bool:
-        if self.rate_hz is None:
-            return True
-        if self._t0 is None:
-            self._t0 = t
-        current_bin = math.floor((t - self._t0) * self.rate_hz)
-        if current_bin > self._last_bin:
-            self._last_bin = current_bin
-            return True
-        return False
-
-
-def usb_latency_timer_ms(port: str, sysfs_root: Path = Path("/sys/bus/usb-serial/devices")) -> int | None:
-    """The FTDI latency timer (ms) of a serial ``port`` (symlinks resolved), or None if not an FTDI port."""
-    entry = Path(sysfs_root) / Path(os.path.realpath(port)).name / "latency_timer"
-    try:
-        return int(entry.read_text().strip())
-    except (OSError, ValueError):
-        return None

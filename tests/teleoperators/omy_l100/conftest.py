@@ -9,15 +9,26 @@ import pytest
 import serial
 
 from lerobot_ff.teleoperators.omy_l100 import OmyL100, OmyL100Config
-from lerobot_ff.teleoperators.omy_l100.omy_l100 import ARM_JOINTS, MOTOR_MODELS, TRIGGER
-from tests.teleoperators.omy_l100.fake_dynamixel import FakeDynamixelBus, FakeSerial, omy_l100_motors
+from lerobot_ff.teleoperators.omy_l100.bus import ARM_JOINTS, MOTOR_MODELS, TRIGGER
+from tests.teleoperators.omy_l100.fake_dynamixel import (
+    ADDR_HOMING_OFFSET,
+    FakeDynamixelBus,
+    FakeSerial,
+    omy_l100_motors,
+)
 
 TICKS_PER_RAD = 4096 / (2 * math.pi)
 
 
 class FakeArm:
     """How the leader's shafts sit: an arbitrary assembly offset per motor and the physical turning
-    direction (joints 2, 4, 6 turn against the URDF axis, which their Drive_Mode reverse bit undoes)."""
+    direction (joints 2, 4, 6 turn against the URDF axis, which their Drive_Mode reverse bit undoes).
+
+    As shipped, each arm motor holds the Homing_Offset that makes the URDF zero read tick 2048 once
+    the drive modes of ROBOTIS' set-up are written (its Drive_Mode itself is still the factory 0);
+    the trigger holds none. :meth:`misalign` moves a joint's zero, as a motor swap or a wrong
+    offset would.
+    """
 
     SHAFT_AT_ZERO = {
         "joint1": 1000,
@@ -32,16 +43,26 @@ class FakeArm:
 
     def __init__(self, bus: FakeDynamixelBus):
         self.bus = bus
+        for name in ARM_JOINTS:
+            factory_offset = 2048 - self.DIRECTION[name] * self.SHAFT_AT_ZERO[name]
+            self.motor(name).put(ADDR_HOMING_OFFSET, factory_offset)
+
+    def motor(self, name: str):
+        return self.bus.motors[MOTOR_MODELS[name][0]]
 
     def set(self, q_rad, trigger: float = 0.0) -> None:
         """Put the arm at joint angles ``q_rad`` (6,) rad (URDF convention) and the trigger travel [0, 1]."""
         for name, angle in zip(ARM_JOINTS, q_rad, strict=True):
-            motor = self.bus.motors[MOTOR_MODELS[name][0]]
-            motor.actual_ticks = round(
+            self.motor(name).actual_ticks = round(
                 self.SHAFT_AT_ZERO[name] + self.DIRECTION[name] * angle * TICKS_PER_RAD
             )
-        trigger_motor = self.bus.motors[MOTOR_MODELS[TRIGGER][0]]
-        trigger_motor.actual_ticks = round(self.TRIGGER_OPEN + trigger * self.TRIGGER_TRAVEL)
+        self.motor(TRIGGER).actual_ticks = round(self.TRIGGER_OPEN + trigger * self.TRIGGER_TRAVEL)
+
+    def misalign(self, **ticks: int) -> None:
+        """Shift the zero of joints (name=ticks): they read that many ticks more than the URDF angle."""
+        for name, shift in ticks.items():
+            motor = self.motor(name)
+            motor.put(ADDR_HOMING_OFFSET, motor.get(ADDR_HOMING_OFFSET, signed=True) + shift)
 
 
 @pytest.fixture
@@ -59,27 +80,23 @@ def arm(fake_bus) -> FakeArm:
     return arm
 
 
-# Test poses (rad): A is aligned with the robot TCP in calibration step 2; B is A with joint 1
-# turned, a mostly horizontal stroke of the handle.
+# Test poses (rad): A is aligned with the robot TCP in the calibration; B is A with joint 1 turned,
+# a mostly horizontal stroke of the handle.
 Q_ZERO = np.zeros(6)
 Q_A = np.array([0.0, 0.6, 0.9, 0.5, 0.2, -0.3])
 Q_B = Q_A + np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+ONE_TICK_RAD = 2 * math.pi / 4096
 
 
 def make_config(tmp_path, **overrides) -> OmyL100Config:
     return OmyL100Config(port="/dev/ttyFAKE0", id="test_leader", calibration_dir=tmp_path, **overrides)
 
 
-def calibrate_with(monkeypatch, arm: FakeArm, teleop: OmyL100) -> list[str]:
-    """Run ``teleop.calibrate()`` answering its four prompts by moving the fake arm; returns the prompts."""
-    steps = iter(
-        [
-            lambda: arm.set(Q_ZERO),
-            lambda: arm.set(Q_A),
-            lambda: arm.set(Q_B),
-            lambda: arm.set(Q_B, trigger=1.0),
-        ]
-    )
+def answer_calibration_prompts(monkeypatch, arm: FakeArm, calibrate_zero: bool = False) -> list[str]:
+    """Answer the calibration's prompts by moving the fake arm (the zero pose first with
+    ``calibrate_zero``); returns the list the prompts are appended to."""
+    steps = [lambda: arm.set(Q_A), lambda: arm.set(Q_B), lambda: arm.set(Q_B, trigger=1.0)]
+    steps = iter([lambda: arm.set(Q_ZERO), *steps] if calibrate_zero else steps)
     prompts: list[str] = []
 
     def answer(prompt: str = "") -> str:
@@ -88,6 +105,12 @@ def calibrate_with(monkeypatch, arm: FakeArm, teleop: OmyL100) -> list[str]:
         return ""
 
     monkeypatch.setattr("builtins.input", answer)
+    return prompts
+
+
+def calibrate_with(monkeypatch, arm: FakeArm, teleop: OmyL100) -> list[str]:
+    """Run ``teleop.calibrate()`` answering its prompts by moving the fake arm; returns the prompts."""
+    prompts = answer_calibration_prompts(monkeypatch, arm, teleop.config.calibrate_zero)
     teleop.calibrate()
     return prompts
 
@@ -106,3 +129,15 @@ def calibrated_config(monkeypatch, tmp_path, arm: FakeArm, **overrides) -> OmyL1
 @pytest.fixture
 def calibrated(monkeypatch, tmp_path, arm) -> OmyL100Config:
     return calibrated_config(monkeypatch, tmp_path, arm)
+
+
+@pytest.fixture
+def leader(calibrated):
+    """A connected, calibrated leader whose sampling thread is stopped: tests drive the read cycles
+    with ``leader.stream.sample_once(t=...)``."""
+    teleop = OmyL100(calibrated)
+    teleop.connect()
+    teleop.stream.stop()
+    yield teleop
+    if teleop.is_connected:
+        teleop.disconnect()

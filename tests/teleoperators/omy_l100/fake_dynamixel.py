@@ -26,6 +26,7 @@ HEADER = bytes([0xFF, 0xFF, 0xFD, 0x00])
 ADDR_MODEL_NUMBER = (0, 2)
 ADDR_FIRMWARE = (6, 1)
 ADDR_ID = (7, 1)
+ADDR_RETURN_DELAY_TIME = (9, 1)
 ADDR_DRIVE_MODE = (10, 1)
 ADDR_OPERATING_MODE = (11, 1)
 ADDR_CURRENT_LIMIT = (38, 2)
@@ -106,12 +107,15 @@ class FakeMotor:
     memory: bytearray = field(default_factory=lambda: bytearray(TABLE_SIZE))
 
     def __post_init__(self):
-        self._put(ADDR_MODEL_NUMBER, self.model_number)
-        self._put(ADDR_FIRMWARE, self.firmware)
-        self._put(ADDR_ID, self.dxl_id)
-        self._put(ADDR_CURRENT_LIMIT, self.current_limit)
+        self.put(ADDR_MODEL_NUMBER, self.model_number)
+        self.put(ADDR_FIRMWARE, self.firmware)
+        self.put(ADDR_ID, self.dxl_id)
+        self.put(ADDR_CURRENT_LIMIT, self.current_limit)
+        self.put(ADDR_RETURN_DELAY_TIME, 250)  # X-series factory values: 500 us, position control
+        self.put(ADDR_OPERATING_MODE, 3)
 
-    def _put(self, item: tuple[int, int], value: int) -> None:
+    def put(self, item: tuple[int, int], value: int) -> None:
+        """Set a control-table item directly (what the motor holds, e.g. from the factory)."""
         address, size = item
         self.memory[address : address + size] = (value & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
 
@@ -125,7 +129,7 @@ class FakeMotor:
         return bool(self.get(ADDR_TORQUE_ENABLE))
 
     def read(self, address: int, size: int) -> bytes:
-        self._put(ADDR_PRESENT_POSITION, self.present_position())
+        self.put(ADDR_PRESENT_POSITION, self.present_position())
         return bytes(self.memory[address : address + size])
 
     def write(self, address: int, data: bytes) -> int:
@@ -155,7 +159,8 @@ class FakeDynamixelBus:
     get a bad CRC in the status packet of motor ``corrupt_id`` (the SDK reports RX_CORRUPT at once;
     the later motors' packets are still sent) or no answer at all (the SDK waits for its packet
     timeout); ``failed_sync_writes`` how many of the next sync writes the port fails to send (the
-    SDK reports TX_FAIL). ``instructions`` logs ``(instruction, id, address)``.
+    SDK reports TX_FAIL). ``instructions`` logs ``(instruction, id, address)`` (a sync write: the
+    broadcast id); :meth:`eeprom_writes` picks the writes to the EEPROM area from it.
     """
 
     def __init__(self, motors: list[FakeMotor]):
@@ -203,6 +208,13 @@ class FakeDynamixelBus:
                     motor.write(address, params[start + 1 : start + 1 + size])
             return b""
         raise AssertionError(f"the fake bus does not implement instruction 0x{instruction:02x}")
+
+    def eeprom_writes(self) -> list[tuple[int, int]]:
+        """``(id, address)`` of every write (single or sync) below ``EEPROM_END`` so far."""
+        writes = (INST_WRITE, INST_SYNC_WRITE)
+        return [
+            (i, address) for inst, i, address in self.instructions if inst in writes and address < EEPROM_END
+        ]
 
     def _sync_read(self, address: int, size: int, ids: bytes, targets: list[FakeMotor]) -> bytes:
         self.sync_reads += 1

@@ -1,31 +1,24 @@
-"""OMY-L100 on the fake Protocol 2.0 port: connect, faults, calibration, stale stream, disconnect.
+"""OMY-L100 on the fake Protocol 2.0 port: connect, faults, stale stream, clutch, disconnect.
 
 The real ``DynamixelMotorsBus`` and ``dynamixel_sdk`` run above the fake serial port; the tests
-drive read cycles with :meth:`OmyL100.sample_once` at chosen times (the thread is stopped) unless
-they test the thread itself.
+drive read cycles with ``leader.stream.sample_once`` at chosen times (the thread is stopped) unless
+they test the thread itself. The calibration and the EEPROM writes: test_omy_l100_calibration.py.
 """
 
 from __future__ import annotations
 
-import json
 import logging
-import sys
 
 import numpy as np
 import pytest
 
 from lerobot_ff.contracts import ACTION_KEYS, POSE_KEYS
 from lerobot_ff.teleoperators.omy_l100 import OmyL100
-from lerobot_ff.teleoperators.omy_l100 import omy_l100 as omy_module
+from lerobot_ff.teleoperators.omy_l100 import bus as omy_bus
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose
-from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot, pose_distance
-from tests.teleoperators.omy_l100.conftest import Q_A, Q_B, make_config
-from tests.teleoperators.omy_l100.fake_dynamixel import (
-    ADDR_HOMING_OFFSET,
-    ADDR_TORQUE_ENABLE,
-    INST_PING,
-    omy_l100_motors,
-)
+from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot
+from tests.teleoperators.omy_l100.conftest import ONE_TICK_RAD, Q_A, Q_B, FakeArm, make_config
+from tests.teleoperators.omy_l100.fake_dynamixel import ADDR_TORQUE_ENABLE, INST_PING, omy_l100_motors
 
 ROBOT_POSE_A = np.array([0.4, 0.0, 0.3, np.pi, 0.0, 0.0])  # the config's calibration_robot_pose
 
@@ -47,16 +40,6 @@ class RecordingRobot:
         self.fed.append((t, pose.copy(), gripper))
 
 
-@pytest.fixture
-def leader(calibrated):
-    teleop = OmyL100(calibrated)
-    teleop.connect()
-    teleop.stop_sampling()
-    yield teleop
-    if teleop.is_connected:
-        teleop.disconnect()
-
-
 def test_connect_pings_all_seven_and_configures_modes(calibrated, fake_bus, monkeypatch):
     monkeypatch.setattr("builtins.input", lambda *_: pytest.fail("a calibrated leader must not prompt"))
     teleop = OmyL100(calibrated)
@@ -69,11 +52,11 @@ def test_connect_pings_all_seven_and_configures_modes(calibrated, fake_bus, monk
         assert not any(motors[i].torque_enabled for i in range(1, 7))
         trigger = motors[7]
         assert trigger.memory[11] == 5 and trigger.torque_enabled  # current-based position spring
-        assert int.from_bytes(trigger.memory[116:120], "little") == 2048  # goal: released
+        assert int.from_bytes(trigger.memory[116:120], "little") == FakeArm.TRIGGER_OPEN  # goal: released
         assert int.from_bytes(trigger.memory[102:104], "little") == calibrated.trigger_goal_current
         assert all(motors[i].memory[9] == 0 for i in motors)  # Return_Delay_Time 0
         assert set(teleop.action_features) == set(ACTION_KEYS)
-        teleop.wait_for_sample(5)
+        teleop.stream.wait_for_sample(5)
     finally:
         teleop.disconnect()
 
@@ -110,147 +93,79 @@ def test_motors_at_another_baudrate_are_not_found(tmp_path, fake_bus):
         OmyL100(make_config(tmp_path)).connect()
 
 
-def test_calibration_round_trip(calibrated, fake_bus, arm):
-    stored = json.loads((calibrated.calibration_dir / f"{calibrated.id}.json").read_text())
-    assert set(stored) == {"motors", "base_pose", "tool_rotvec"}
-    assert [stored["motors"][j]["drive_mode"] for j in ("joint1", "joint2", "joint4", "joint6")] == [
-        0,
-        1,
-        1,
-        1,
-    ]
-    teleop = OmyL100(calibrated)  # a new instance reads the file
-    teleop.connect()
-    teleop.stop_sampling()
-    try:
-        for q in (Q_A, Q_B, np.array([0.3, -0.5, 1.2, -0.4, 0.8, 1.0])):
-            arm.set(q, trigger=0.5)
-            sample = teleop.sample_once(t=0.0)
-            np.testing.assert_allclose(sample.joints_rad, q, atol=2 * np.pi / 4096)
-            assert sample.gripper == pytest.approx(0.5, abs=0.01)
-        arm.set(Q_A, trigger=1.0)
-        sample = teleop.sample_once(t=0.0)
-        assert sample.gripper == 1.0
-        distance, angle = pose_distance(sample.mapped_pose, ROBOT_POSE_A)  # step 2 aligned A with the robot
-        assert distance < 2e-3 and angle < 5e-3
-        arm.set(Q_B)
-        stroke = teleop.sample_once(t=0.0).mapped_pose[:3] - sample.mapped_pose[:3]
-        assert stroke[0] > 0 and abs(stroke[1]) < 2e-3  # step 3's stroke maps onto the robot's +x
-    finally:
-        teleop.disconnect()
-
-
-def test_reset_motors_get_the_calibration_file_written_back(calibrated, fake_bus, arm, monkeypatch):
-    for motor in fake_bus.motors.values():  # e.g. motors swapped or factory-reset
-        motor.memory[ADDR_HOMING_OFFSET[0] : ADDR_HOMING_OFFSET[0] + 4] = bytes(4)
-        motor.memory[10] = 0
-    monkeypatch.setattr("builtins.input", lambda *_: pytest.fail("must not prompt when a file exists"))
-    teleop = OmyL100(calibrated)
-    teleop.connect()
-    teleop.stop_sampling()
-    try:
-        assert teleop.is_calibrated
-        np.testing.assert_allclose(teleop.sample_once(t=0.0).joints_rad, Q_A, atol=2 * np.pi / 4096)
-    finally:
-        teleop.disconnect()
-
-
-def test_lerobot_calibrate_cli_runs_our_procedure(tmp_path, arm, monkeypatch):
-    from lerobot.scripts import lerobot_calibrate
-
-    prompts: list[str] = []
-    steps = iter(
-        [lambda: arm.set(np.zeros(6)), lambda: arm.set(Q_A), lambda: arm.set(Q_B), lambda: arm.set(Q_B, 1.0)]
-    )
-
-    def answer(prompt=""):
-        prompts.append(prompt)
-        next(steps)()
-        return ""
-
-    monkeypatch.setattr("builtins.input", answer)
-    argv = ["lerobot-calibrate", "--teleop.type=omy_l100", "--teleop.port=/dev/ttyFAKE0"]
-    argv += ["--teleop.id=cli_leader", f"--teleop.calibration_dir={tmp_path}"]
-    monkeypatch.setattr(sys, "argv", argv)
-    lerobot_calibrate.main()
-    assert [p[:5] for p in prompts] == ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
-    assert (tmp_path / "cli_leader.json").is_file()
-    assert not any(m.torque_enabled for m in arm.bus.motors.values())  # lerobot-calibrate disconnects
-
-
 def test_intermittent_read_errors_keep_the_last_good_sample_flagged_stale(leader, fake_bus, arm):
     arm.set(Q_A)
-    good = leader.sample_once(t=0.0)
+    good = leader.stream.sample_once(t=0.0)
     arm.set(Q_B)  # the arm moves, but the next reads fail
     fake_bus.corrupt_sync_reads = 2
     fake_bus.silent_sync_reads = 1  # one read with no answer at all (SDK packet timeout)
     for t in (0.001, 0.002, 0.003):
-        sample = leader.sample_once(t=t)
+        sample = leader.stream.sample_once(t=t)
         assert sample.stale and sample.seq == good.seq
         np.testing.assert_array_equal(sample.mapped_pose, good.mapped_pose)
-    assert leader.read_errors == 3 and not leader.is_stream_stale
-    recovered = leader.sample_once(t=0.004)
+    assert leader.stream.read_errors == 3 and not leader.stream.is_stale
+    recovered = leader.stream.sample_once(t=0.004)
     assert not recovered.stale and recovered.seq == good.seq + 1
-    np.testing.assert_allclose(recovered.joints_rad, Q_B, atol=2 * np.pi / 4096)
+    np.testing.assert_allclose(recovered.joints_rad, Q_B, atol=ONE_TICK_RAD)
 
 
 def test_stream_goes_stale_past_the_timeout_and_the_robot_holds(leader, fake_bus, arm):
     robot = RecordingRobot(ROBOT_POSE_A)
     leader.attach(robot, stream=True)
     arm.set(Q_A)
-    leader.sample_once(t=0.0)
+    leader.stream.sample_once(t=0.0)
     leader.engage()
     for k in range(1, 11):  # 10 ms of good samples, moving
         arm.set(Q_A + 0.002 * k)
-        leader.sample_once(t=0.001 * k)
+        leader.stream.sample_once(t=0.001 * k)
     assert len(robot.fed) == 10
     last_target = robot.fed[-1][1]
     fake_bus.corrupt_sync_reads = 1000
     for k in range(11, 200):
-        leader.sample_once(t=0.001 * k)
-        if leader.is_stream_stale:
+        leader.stream.sample_once(t=0.001 * k)
+        if leader.stream.is_stale:
             break
     assert 0.001 * k - 0.010 > leader.config.stale_timeout_s  # stale only past the timeout
     assert 0.001 * (k - 1) - 0.010 <= leader.config.stale_timeout_s
-    assert not leader.is_engaged and len(robot.fed) == 10  # nothing fed while failing
+    assert not leader.clutch.engaged and len(robot.fed) == 10  # nothing fed while failing
     leader.attach(None)  # the robot is unreachable for the leader: get_action holds
     action = leader.get_action()
     np.testing.assert_allclose([action[k] for k in POSE_KEYS], last_target)
     # Reads recover with the handle elsewhere: re-engaging anchors at the robot's pose, no jump.
     fake_bus.corrupt_sync_reads = 0
     arm.set(Q_A + 0.05)
-    leader.sample_once(t=1.0)
+    leader.stream.sample_once(t=1.0)
     robot.pose = last_target
     leader.attach(robot, stream=True)
     action = leader.get_action()
-    assert leader.is_engaged
+    assert leader.clutch.engaged
     np.testing.assert_allclose([action[k] for k in POSE_KEYS], last_target)
 
 
 def test_engage_refuses_far_and_get_action_holds_the_robot_pose(leader, arm, caplog):
     arm.set(Q_A)
-    leader.sample_once(t=0.0)
+    leader.stream.sample_once(t=0.0)
     far = ROBOT_POSE_A + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match=r"refusing to engage: .*position 300 mm > 100 mm"):
         leader.engage(far)
     leader.attach(RecordingRobot(far))
     with caplog.at_level(logging.WARNING):
         action = leader.get_action()
-    assert not leader.is_engaged and "refusing to engage" in caplog.text
+    assert not leader.clutch.engaged and "refusing to engage" in caplog.text
     np.testing.assert_allclose([action[k] for k in POSE_KEYS], far)
 
 
 def test_engaged_targets_follow_the_leader_relative_to_the_anchor(leader, arm):
     anchor = ROBOT_POSE_A + np.array([0.03, -0.02, 0.01, 0.0, 0.0, 0.0])
-    leader.config.translation_scale = 0.5
+    leader.clutch.translation_scale = 0.5
     arm.set(Q_A)
-    leader.sample_once(t=0.0)
+    leader.stream.sample_once(t=0.0)
     leader.send_feedback(dict(zip(POSE_KEYS, anchor.tolist(), strict=True)))
     action = leader.get_action()
-    assert leader.is_engaged
+    assert leader.clutch.engaged
     np.testing.assert_allclose([action[k] for k in POSE_KEYS], anchor, atol=1e-12)
     arm.set(Q_B)
-    sample = leader.sample_once(t=0.01)
+    sample = leader.stream.sample_once(t=0.01)
     moved = map_to_robot(handle_pose(sample.joints_rad), leader.base_pose, leader.tool_rotvec)
     at_engage = map_to_robot(handle_pose(Q_A), leader.base_pose, leader.tool_rotvec)
     np.testing.assert_allclose(sample.target[:3], anchor[:3] + 0.5 * (moved[:3] - at_engage[:3]), atol=2e-3)
@@ -276,7 +191,7 @@ def test_feedback_is_validated(leader):
 
 
 def test_latency_timer_other_than_1ms_warns(calibrated, fake_bus, monkeypatch, caplog):
-    monkeypatch.setattr(omy_module, "usb_latency_timer_ms", lambda port: 16)
+    monkeypatch.setattr(omy_bus, "usb_latency_timer_ms", lambda port: 16)
     teleop = OmyL100(calibrated)
     with caplog.at_level(logging.WARNING):
         teleop.connect()
@@ -287,7 +202,7 @@ def test_latency_timer_other_than_1ms_warns(calibrated, fake_bus, monkeypatch, c
 def test_disconnect_leaves_every_motor_without_torque(calibrated, fake_bus):
     teleop = OmyL100(calibrated)
     teleop.connect()
-    teleop.wait_for_sample(3)  # the sampling thread is running
+    teleop.stream.wait_for_sample(3)  # the sampling thread is running
     assert fake_bus.motors[7].torque_enabled
     teleop.disconnect()
     assert not teleop.is_connected
@@ -298,24 +213,15 @@ def test_a_robot_refusing_the_stream_stops_streaming_and_disengages(leader, arm,
     robot = RecordingRobot(ROBOT_POSE_A)
     leader.attach(robot, stream=True)
     arm.set(Q_A)
-    leader.sample_once(t=0.0)
+    leader.stream.sample_once(t=0.0)
     leader.engage()
     robot.refuse = True
     with caplog.at_level(logging.ERROR):
-        leader.sample_once(t=0.001)
-    assert "refused a stream sample" in caplog.text and not leader.is_engaged
+        leader.stream.sample_once(t=0.001)
+    assert "refused a stream sample" in caplog.text and not leader.clutch.engaged
     robot.refuse = False
     leader.engage()
-    leader.sample_once(t=0.002)
+    leader.stream.sample_once(t=0.002)
     assert robot.fed == []  # streaming stays off until attached again
     with pytest.raises(ValueError, match="needs a robot with feed_stream"):
         leader.attach(object(), stream=True)
-
-
-def test_a_failing_calibration_closes_the_port(tmp_path, fake_bus, arm, monkeypatch):
-    monkeypatch.setattr("builtins.input", lambda *_: "")  # nobody moves the arm or the trigger
-    teleop = OmyL100(make_config(tmp_path))
-    with pytest.raises(ValueError, match="the handle moved 0 mm"):
-        teleop.connect()  # no calibration file: connect() calibrates, step 3 sees no stroke
-    assert not teleop.is_connected
-    assert not any(m.torque_enabled for m in fake_bus.motors.values())

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from lerobot_ff.teleoperators.omy_l100 import OmyL100
+from lerobot_ff.teleoperators.omy_l100.bus import ARM_JOINTS, MOTOR_MODELS
+from lerobot_ff.teleoperators.omy_l100.gravity import TORQUE_CONSTANTS_NM_PER_A, goal_currents
 from lerobot_ff.teleoperators.omy_l100.kinematics import (
     HANDLE_TCP_OFFSET_M,
     JOINT_AXES,
@@ -20,8 +22,6 @@ from lerobot_ff.teleoperators.omy_l100.kinematics import (
     LINK_MASSES_KG,
     gravity_torques,
 )
-from lerobot_ff.teleoperators.omy_l100.mapping import goal_currents
-from lerobot_ff.teleoperators.omy_l100.omy_l100 import ARM_JOINTS, MOTOR_MODELS
 from tests.teleoperators.omy_l100.conftest import Q_A, FakeArm, calibrated_config
 from tests.teleoperators.omy_l100.fake_dynamixel import (
     ADDR_GOAL_CURRENT,
@@ -31,9 +31,9 @@ from tests.teleoperators.omy_l100.fake_dynamixel import (
 )
 
 RNG = np.random.default_rng(11)
-# e-Manual figures the expected currents are built from (N·m/A, A per unit): XH540-W150 joints 1-3,
-# XC330-T288 joints 4-6.
-KT = np.array([7.1 / 4.4] * 3 + [1.00 / 0.88] * 3)
+# e-Manual figures the expected currents are built from (N·m/A, A per unit): XH540-W150 joints 1-3
+# (stall 7.1 N·m at 12.0 V, 4.9 A), XC330-T288 joints 4-6 (stall 1.00 N·m at 0.88 A).
+KT = np.array([7.1 / 4.9] * 3 + [1.00 / 0.88] * 3)
 UNIT_A = np.array([2.69e-3] * 3 + [1.0e-3] * 3)
 
 
@@ -88,10 +88,14 @@ def test_goal_currents_convert_clip_and_round():
     assert currents.dtype == np.int64
 
 
+def test_torque_constants_are_each_models_own_stall_ratio():
+    np.testing.assert_allclose(TORQUE_CONSTANTS_NM_PER_A, [1.449] * 3 + [1.136] * 3, atol=5e-4)
+
+
 def _gravity_leader(monkeypatch, tmp_path, arm, **overrides) -> OmyL100:
     teleop = OmyL100(calibrated_config(monkeypatch, tmp_path, arm, gravity_compensation=True, **overrides))
     teleop.connect()
-    teleop.stop_sampling()
+    teleop.stream.stop()
     return teleop
 
 
@@ -119,7 +123,7 @@ def test_gravity_compensation_holds_the_arm_pose(monkeypatch, tmp_path, fake_bus
         q = Q_A + np.array([0.1, 0.3, -0.4, 0.2, -0.5, 0.6])
         arm.set(q)
         writes = _goal_current_writes(fake_bus)
-        sample = teleop.sample_once(t=0.0)
+        sample = teleop.stream.sample_once(t=0.0)
         assert _goal_current_writes(fake_bus) == writes + 1  # one sync write per read cycle
         torques = gravity_torques(sample.joints_rad)
         goal = [motors[MOTOR_MODELS[j][0]].get(ADDR_GOAL_CURRENT, signed=True) for j in ARM_JOINTS]
@@ -139,8 +143,8 @@ def test_gravity_currents_are_scaled_and_clipped(monkeypatch, tmp_path, fake_bus
     try:
         q = np.array([0.0, math.pi / 2, 0.0, 0.0, 0.0, 0.0])
         expected = np.clip(0.5 * gravity_torques(q) / KT, -0.1, 0.1) / UNIT_A
-        np.testing.assert_allclose(teleop.gravity_currents(q), expected, atol=0.5)
-        assert teleop.gravity_currents(q)[1] == -round(0.1 / 2.69e-3)  # the shoulder at the limit
+        np.testing.assert_allclose(teleop.gravity.currents(q), expected, atol=0.5)
+        assert teleop.gravity.currents(q)[1] == -round(0.1 / 2.69e-3)  # the shoulder at the limit
     finally:
         teleop.disconnect()
 
@@ -148,17 +152,19 @@ def test_gravity_currents_are_scaled_and_clipped(monkeypatch, tmp_path, fake_bus
 def test_stale_stream_switches_all_torque_off(monkeypatch, tmp_path, fake_bus, arm):
     teleop = _gravity_leader(monkeypatch, tmp_path, arm)
     try:
-        good = teleop.sample_once(t=0.0)
+        good = teleop.stream.sample_once(t=0.0)
         fake_bus.corrupt_sync_reads = 1000
         t = 0.0
-        while not teleop.is_stream_stale:
+        while not teleop.stream.is_stale:
             t += 0.01
-            teleop.sample_once(t=t)
+            teleop.stream.sample_once(t=t)
             assert t < 1.0
         assert not any(m.torque_enabled for m in fake_bus.motors.values())
         fake_bus.corrupt_sync_reads = 0
         writes = _goal_current_writes(fake_bus)
-        assert teleop.sample_once(t=t + 0.01).seq == good.seq + 1  # reads recover, the arm stays passive
+        assert (
+            teleop.stream.sample_once(t=t + 0.01).seq == good.seq + 1
+        )  # reads recover, the arm stays passive
         assert _goal_current_writes(fake_bus) == writes
         assert not any(m.torque_enabled for m in fake_bus.motors.values())
     finally:
@@ -169,7 +175,7 @@ def test_a_failed_goal_current_write_switches_all_torque_off(monkeypatch, tmp_pa
     teleop = _gravity_leader(monkeypatch, tmp_path, arm)
     try:
         fake_bus.failed_sync_writes = 1
-        assert teleop.sample_once(t=0.0) is not None  # the sample itself is good
+        assert teleop.stream.sample_once(t=0.0) is not None  # the sample itself is good
         assert not any(m.torque_enabled for m in fake_bus.motors.values())
         assert "gravity compensation off" in caplog.text
     finally:
@@ -180,8 +186,8 @@ def test_without_gravity_compensation_the_arm_stays_passive(calibrated, fake_bus
     teleop = OmyL100(calibrated)
     teleop.connect()
     try:
-        teleop.stop_sampling()
-        teleop.sample_once(t=0.0)
+        teleop.stream.stop()
+        teleop.stream.sample_once(t=0.0)
         assert [fake_bus.motors[i].get(ADDR_OPERATING_MODE) for i in range(1, 7)] == [4] * 6
         assert not any(fake_bus.motors[i].torque_enabled for i in range(1, 7))
         assert _goal_current_writes(fake_bus) == 0

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from lerobot_ff.teleoperators.omy_l100.bus import usb_latency_timer_ms
+from lerobot_ff.teleoperators.omy_l100.clutch import Clutch, relative_target
 from lerobot_ff.teleoperators.omy_l100.kinematics import (
     HANDLE_TCP_OFFSET_M,
     JOINT_AXES,
@@ -17,18 +19,16 @@ from lerobot_ff.teleoperators.omy_l100.kinematics import (
     rotation_matrix,
 )
 from lerobot_ff.teleoperators.omy_l100.mapping import (
-    Decimator,
     check_engage,
     frame_calibration,
     homing_offsets_for_pose,
     map_to_robot,
     pose_distance,
     radians_to_ticks,
-    relative_target,
     ticks_to_radians,
     trigger_fraction,
-    usb_latency_timer_ms,
 )
+from lerobot_ff.teleoperators.omy_l100.stream import Decimator
 
 RNG = np.random.default_rng(7)
 
@@ -171,6 +171,34 @@ def test_relative_target_starts_at_anchor_and_scales_translation_only():
         * Rotation.from_rotvec(handle_pose(q0)[3:]).inv()
     ).as_rotvec() / dt
     np.testing.assert_allclose(omega_target, omega_mapped, rtol=1e-5)
+
+
+def test_clutch_engages_at_the_anchor_and_holds_the_last_target():
+    clutch = Clutch(translation_scale=1.0, max_distance_m=0.1, max_angle_rad=0.5)
+    robot = np.array([0.4, 0.0, 0.3, math.pi, 0.0, 0.0])
+    assert clutch.target(robot) is None and clutch.command() is None  # nothing known yet
+    clutch.hold(robot, replace=False)
+    with pytest.raises(ValueError, match="refusing to engage"):
+        clutch.engage(robot + [0.5, 0, 0, 0, 0, 0], robot)
+    assert not clutch.engaged
+    np.testing.assert_allclose(clutch.command(), robot)
+    mapped = robot + [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]
+    clutch.engage(mapped, robot)
+    np.testing.assert_allclose(clutch.command(), robot)  # no jump at engage
+    # A leader rotation through pi about x: the target's rotation vector stays continuous.
+    previous = robot[3:]
+    for angle in np.linspace(0.0, 0.4, 9):
+        turned = mapped.copy()
+        turned[3:] = (Rotation.from_rotvec([angle, 0, 0]) * Rotation.from_rotvec(mapped[3:])).as_rotvec()
+        target = clutch.target(turned)
+        assert np.linalg.norm(target[3:] - previous) < 0.06
+        previous = target[3:]
+    clutch.disengage()
+    np.testing.assert_allclose(clutch.command(), target)  # the robot holds the last target
+    clutch.hold(robot, replace=False)  # the robot's own pose does not replace it...
+    np.testing.assert_allclose(clutch.command(), target)
+    clutch.hold(robot)  # ...fed-back poses do
+    np.testing.assert_allclose(clutch.command(), robot)
 
 
 @pytest.mark.parametrize("rate_hz", [5.0, 15.0, 60.0, 500.0])

@@ -36,15 +36,6 @@ def _true_twist(leader: OmyL100, t: float, h: float = 1e-5) -> np.ndarray:
     )
 
 
-@pytest.fixture
-def leader(calibrated):
-    teleop = OmyL100(calibrated)
-    teleop.connect()
-    teleop.stop_sampling()
-    yield teleop
-    teleop.disconnect()
-
-
 def test_velocity_of_a_scripted_joint_motion(leader, arm):
     """1 kHz reads of a 1 Hz multi-joint motion (4096-tick encoders): the filtered finite difference
     equals the true twist delayed by the first-order filter's time constant."""
@@ -53,7 +44,7 @@ def test_velocity_of_a_scripted_joint_motion(leader, arm):
     for k in range(2000):
         t = k * 0.001
         arm.set(_scripted_q(t))
-        sample = leader.sample_once(t=t)
+        sample = leader.stream.sample_once(t=t)
         if t >= 1.0:  # past the filter's start-up
             measured.append(sample.twist)
             expected.append(_true_twist(leader, t - tau))
@@ -72,11 +63,11 @@ def test_translation_scale_scales_the_twist(calibrated, arm):
     config.translation_scale = 0.25
     leader = OmyL100(config)
     leader.connect()
-    leader.stop_sampling()
+    leader.stream.stop()
     try:
         for k in range(1200):
             arm.set(_scripted_q(k * 0.001))
-            sample = leader.sample_once(t=k * 0.001)
+            sample = leader.stream.sample_once(t=k * 0.001)
         true = _true_twist(leader, 1.199 - 1.0 / (2 * math.pi * config.velocity_cutoff_hz))
         np.testing.assert_allclose(sample.twist[:3], 0.25 * true[:3], atol=0.03 * np.linalg.norm(true[:3]))
         np.testing.assert_allclose(sample.twist[3:], true[3:], atol=0.08 * np.linalg.norm(true[3:]))
@@ -84,18 +75,18 @@ def test_translation_scale_scales_the_twist(calibrated, arm):
         leader.disconnect()
 
 
-def test_sampling_thread_rate_on_the_fake_port(calibrated, fake_bus):
-    """The thread reads as fast as the (fake) bus answers; this is the rate of Python + the SDK over
-    an instant port, not the hardware rate (USB latency and 4 Mbps transfers are not modelled)."""
+def test_sampling_thread_reports_its_rate_on_the_fake_port(calibrated, fake_bus):
+    """The thread reads as fast as the (fake) bus answers and ``rate_hz`` reports it. The rate is
+    Python + the SDK over an instant port, not the hardware rate (USB latency and 4 Mbps transfers
+    are not modelled), and depends on the machine's load: printed, not asserted."""
     leader = OmyL100(calibrated)
     leader.connect()
     try:
-        first = leader.wait_for_sample(0)
-        last = leader.wait_for_sample(first.seq + 1000, timeout_s=20.0)
+        first = leader.stream.wait_for_sample(0)
+        last = leader.stream.wait_for_sample(first.seq + 1000, timeout_s=20.0)
         rate = (last.seq - first.seq) / (last.t - first.t)
         print(f"\nOMY-L100 sampling rate against the fake port: {rate:.0f} Hz")
-        assert rate > 500.0
-        assert leader.sample_rate_hz == pytest.approx(rate, rel=0.2)
+        assert leader.stream.rate_hz == pytest.approx(rate, rel=0.2)
     finally:
         leader.disconnect()
 
@@ -117,16 +108,16 @@ def test_stream_is_decimated_to_the_study_rates(calibrated, arm, stream_rate_hz)
     calibrated.stream_rate_hz = stream_rate_hz
     leader = OmyL100(calibrated)
     leader.connect()
-    leader.stop_sampling()
+    leader.stream.stop()
     try:
         robot = _Recorder(map_to_robot(handle_pose(Q_A), leader.base_pose, leader.tool_rotvec))
         leader.attach(robot, stream=True)
-        leader.sample_once(t=0.0)
+        leader.stream.sample_once(t=0.0)
         leader.engage()
         for k in range(1, 2001):  # 2 s of reads at 1 kHz
             robot.now = k * 0.001
             arm.set(_scripted_q(k * 0.001))
-            leader.sample_once(t=k * 0.001)
+            leader.stream.sample_once(t=k * 0.001)
     finally:
         leader.disconnect()
     assert len(robot.times) == pytest.approx(2.0 * stream_rate_hz, abs=1.0)
