@@ -48,6 +48,7 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 from lerobot.utils.errors import DeviceNotConnectedError
 
+from lerobot_ff import rendezvous
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
 from lerobot_ff.control import (
     AdmittanceController,
@@ -62,12 +63,12 @@ from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
 from . import dataset_hooks
+from .actions import MAX_ROTVEC_NORM, parse_action
 from .config_ur_ff import UrFfConfig
 from .episodes import EpisodeTelemetry, idle_log
 
 logger = logging.getLogger(__name__)
 
-MAX_ROTVEC_NORM = 100.0  # rad: larger rotation vectors are nonsense (UR reports |r| <= pi)
 BIAS_TICKS = 25  # control ticks averaged into the wrench bias at connect (50 ms at 500 Hz)
 
 
@@ -176,22 +177,14 @@ class UrFf(Robot):
         self._observed_rotvec.reset()
         self._last_pose = self._last_gripper = None
         self.episodes = EpisodeTelemetry(self.loop, self.config.telemetry_dir)
-        dataset_hooks.listen(self.episodes)  # a LeRobotDataset's episodes now delimit the logs
+        dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs of connected robots
         if self._realtime:
             self.runner = RealTimeRunner(
                 self.loop, on_failure=self._on_failure, priority=self.config.control_thread_priority
             )
             self.runner.start()
-        # The stock CLIs connect the teleoperator first and never link it to the robot: a leader arm
-        # (or, in simulation, the scripted operator) of this process gets the robot as its anchor,
-        # and as its stream target in stream mode.
-        from lerobot_ff.teleoperators.ff_scripted import attach_connected_operators
-        from lerobot_ff.teleoperators.omy_l100 import attach_connected_leaders
-
-        stream = self.config.reference_mode == "stream"
-        attach_connected_leaders(self, stream=stream)
-        if self.config.backend == "mujoco":
-            attach_connected_operators(self, stream=stream)
+        # The stock CLIs never link the teleoperator to the robot: the connected ones meet it here.
+        rendezvous.join_robot(self, stream=self.config.reference_mode == "stream")
         logger.info(
             "%s connected (%s backend, %s mode).", self, self.config.backend, self.config.reference_mode
         )
@@ -280,7 +273,7 @@ class UrFf(Robot):
     @check_if_not_connected
     def disconnect(self) -> None:
         """Stop the control thread, save the open episode, stop the robot and close everything."""
-        dataset_hooks.stop_listening(self.episodes)
+        rendezvous.leave(self)  # no more teleoperators or dataset events
         try:
             if self.runner is not None:
                 self._let_spline_come_to_rest()
@@ -464,40 +457,3 @@ class UrFf(Robot):
         Returns the file written, or None without an episode or without a place to save it.
         """
         return self.episodes.end(path)
-
-
-def parse_action(action: Mapping, require_pose: bool = True) -> tuple[np.ndarray | None, float | None]:
-    """(pose (6,) or None, gripper or None) from an action dict; ValueError naming what is wrong."""
-    if not isinstance(action, Mapping):
-        raise ValueError(
-            f"an action must be a dict of {POSE_KEYS + (GRIPPER_KEY,)} -> float, got {type(action).__name__}"
-        )
-    unknown = [key for key in action if not (isinstance(key, str) and key.endswith((".pos", ".vel")))]
-    if unknown:
-        raise ValueError(
-            f"unknown action keys {unknown}; expected {list(POSE_KEYS) + [GRIPPER_KEY]} "
-            "(other '*.pos' / '*.vel' keys are ignored)"
-        )
-    missing = [key for key in POSE_KEYS if key not in action]
-    if require_pose and missing:
-        raise ValueError(
-            f"action lacks {missing}; expected all of {list(POSE_KEYS)} and optionally {GRIPPER_KEY!r}"
-        )
-    values = {}
-    for key in (*POSE_KEYS, GRIPPER_KEY):
-        if key not in action:
-            continue
-        try:
-            value = float(action[key])
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action[{key!r}] must be a number, got {action[key]!r}") from exc
-        if not math.isfinite(value):
-            raise ValueError(f"action[{key!r}] is {value}; actions must be finite")
-        values[key] = value
-    pose = None if missing else np.array([values[key] for key in POSE_KEYS])
-    if pose is not None and np.linalg.norm(pose[3:]) > MAX_ROTVEC_NORM:
-        raise ValueError(
-            f"the rotation vector {pose[3:].tolist()} has norm {np.linalg.norm(pose[3:]):.3g} rad; "
-            f"expected at most {MAX_ROTVEC_NORM} rad (axis * angle)"
-        )
-    return pose, values.get(GRIPPER_KEY)

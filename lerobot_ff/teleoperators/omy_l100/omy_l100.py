@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import logging
 import math
-import weakref
 from typing import Any
 
 import numpy as np
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
+from lerobot_ff import rendezvous
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.teleoperators.omy_l100 import bus as omy_bus
 from lerobot_ff.teleoperators.omy_l100.bus import ARM_JOINTS, RESOLUTION, TRIGGER
@@ -35,19 +35,6 @@ from lerobot_ff.teleoperators.omy_l100.stream import LeaderSample, LeaderStream
 logger = logging.getLogger(__name__)
 
 REFUSAL_LOG_PERIOD_S = 2.0  # auto-engage retries every action; say why it refuses this often
-
-
-_connected_leaders: weakref.WeakSet[OmyL100] = weakref.WeakSet()
-
-
-def attach_connected_leaders(robot: Any, stream: bool) -> int:
-    """Attach every connected OMY-L100 of this process to ``robot`` (see :meth:`OmyL100.attach`);
-    returns how many. For a robot's ``connect()``: the stock CLIs connect the teleoperator first and
-    never link the two, so ``ur_ff`` calls this to receive the stream and serve as the engage anchor."""
-    leaders = list(_connected_leaders)
-    for leader in leaders:
-        leader.attach(robot, stream=stream)
-    return len(leaders)
 
 
 class OmyL100(Teleoperator):
@@ -109,7 +96,7 @@ class OmyL100(Teleoperator):
         except BaseException:
             self._close_bus()
             raise
-        _connected_leaders.add(self)
+        rendezvous.join_teleoperator(self)  # a connected robot is attached now, a later one on its connect
         logger.info(f"{self} connected.")
 
     @check_if_not_connected
@@ -178,7 +165,7 @@ class OmyL100(Teleoperator):
     @check_if_not_connected
     def disconnect(self) -> None:
         """Stop sampling, disengage and switch every motor's torque off (the arm is passive)."""
-        _connected_leaders.discard(self)
+        rendezvous.leave(self)
         self._close_bus()
         logger.info(f"{self} disconnected.")
 
@@ -190,6 +177,11 @@ class OmyL100(Teleoperator):
             raise ValueError(f"attach(stream=True) needs a robot with feed_stream(), got {robot!r}")
         self._robot = robot
         self.stream.feed(robot if stream else None)
+
+    def meet(self, robot: Any, stream: bool) -> None:
+        """Rendezvous (:mod:`lerobot_ff.rendezvous`): the robot connected in this process is the one this
+        leader drives (the stock CLIs never link the two); ``stream``: it takes the samples."""
+        self.attach(robot, stream=stream)
 
     def engage(self, robot_pose: np.ndarray | None = None) -> None:
         """Engage the clutch at the robot TCP pose (6,) (default: the attached robot's or the last
