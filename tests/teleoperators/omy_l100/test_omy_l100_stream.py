@@ -77,9 +77,9 @@ def test_translation_scale_scales_the_twist(calibrated, arm):
 
 
 def test_sampling_thread_reports_its_rate_on_the_fake_port(calibrated, fake_bus):
-    """The thread reads as fast as the (fake) bus answers and ``rate_hz`` reports it. The rate is
-    Python + the SDK over an instant port, not the hardware rate (USB latency and 4 Mbps transfers
-    are not modelled), and depends on the machine's load: printed, not asserted."""
+    """The thread reads as fast as the (fake) bus answers. The rate is Python + the SDK over an
+    instant port, not the hardware rate (USB latency and 4 Mbps transfers are not modelled), and
+    depends on the machine's load: printed, not asserted."""
     leader = OmyL100(calibrated)
     leader.connect()
     try:
@@ -87,9 +87,18 @@ def test_sampling_thread_reports_its_rate_on_the_fake_port(calibrated, fake_bus)
         last = leader.stream.wait_for_sample(first.seq + 1000, timeout_s=20.0)
         rate = (last.seq - first.seq) / (last.t - first.t)
         print(f"\nOMY-L100 sampling rate against the fake port: {rate:.0f} Hz")
-        assert leader.stream.rate_hz == pytest.approx(rate, rel=0.2)
+        assert leader.stream.rate_hz > 0.0
     finally:
         leader.disconnect()
+
+
+def test_rate_hz_averages_the_good_reads(leader, fake_bus, arm):
+    assert leader.stream.rate_hz == 0.0
+    for k in range(11):  # 10 intervals of 2 ms
+        leader.stream.sample_once(t=0.002 * k)
+    fake_bus.corrupt_sync_reads = 1
+    leader.stream.sample_once(t=0.021)  # a failed read is no sample
+    assert leader.stream.rate_hz == pytest.approx(500.0)
 
 
 class _Recorder:
