@@ -128,8 +128,11 @@ def test_multirun_makes_one_job_per_controller_rate_stiffness_and_seed_block(com
 )
 def test_launcher_configs_build_their_plugins_launcher(compose, choice, launcher_class):
     """configs/experiments/hydra/launcher/*.yaml pass their plugin's schema and build its launcher
-    (nothing is launched: no Slurm, no Ray here)."""
+    (nothing is launched: no Slurm, no Ray here). The Ray launcher is the optional extra ``[ray]``
+    (it downgrades cloudpickle), so its case runs only where that extra is installed."""
     from hydra.utils import instantiate
+
+    pytest.importorskip(launcher_class.rsplit(".", 2)[0], reason=f"hydra/launcher={choice} not installed")
 
     cfg = compose("paper_claim", f"hydra/launcher={choice}")
     launcher = instantiate(cfg.hydra.launcher)

@@ -194,9 +194,12 @@ def test_chunks_merged_and_executed_are_counted():
 
 def test_a_snapshot_is_one_consistent_reading_while_actions_are_consumed():
     """The robot's thread pops actions while the inference thread reads the queue: the leftover of
-    every snapshot starts at the row its index names (0.6.1 reads them under two locks)."""
+    every snapshot starts at the row its index names (0.6.1 reads them under two locks). Each
+    snapshot is checked as it is taken and only its three numbers are kept: a snapshot holds a copy
+    of the leftover, and a starved consumer lets the reader take thousands."""
+    rows = 5_000
     queue = FFActionQueue(RTCConfig())
-    queue.merge(chunk(0, rows=20_000), chunk(0, rows=20_000) + 100.0, 0, 0)
+    queue.merge(chunk(0, rows=rows), chunk(0, rows=rows) + 100.0, 0, 0)
     done = threading.Event()
 
     def consume():
@@ -206,15 +209,15 @@ def test_a_snapshot_is_one_consistent_reading_while_actions_are_consumed():
 
     consumer = threading.Thread(target=consume)
     consumer.start()
-    snapshots = []
+    readings = []  # (index, first leftover row's own index, leftover length)
     while not done.is_set():
-        snapshots.append(queue.snapshot())
+        snapshot = queue.snapshot()
+        if len(snapshot.leftover):
+            readings.append((snapshot.index, int(snapshot.leftover[0, 1]), len(snapshot.leftover)))
     consumer.join()
-    readings = [s for s in snapshots if len(s.leftover)]
     assert readings, "the consumer finished before any snapshot"
-    for snapshot in readings:
-        assert int(snapshot.leftover[0, 1]) == snapshot.index
-        assert len(snapshot.leftover) == 20_000 - snapshot.index
+    inconsistent = [r for r in readings if r[1] != r[0] or r[2] != rows - r[0]]
+    assert not inconsistent, f"{len(inconsistent)} of {len(readings)} snapshots, first: {inconsistent[:3]}"
 
 
 def test_with_rtc_disabled_chunks_are_appended_as_in_the_stock_queue():
