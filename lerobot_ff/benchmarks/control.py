@@ -93,6 +93,7 @@ def real_time(duration_s: float, priority: int | None) -> dict:
     """Run the control thread for duration_s s while the main thread sends 30 Hz actions."""
     loop = make_loop(HEADLINE_MODE, realtime=True)
     runner = RealTimeRunner(loop, history=int(duration_s / PERIOD_S) + 1000, priority=priority)
+    started = time.perf_counter()
     runner.start()
     start = time.perf_counter()
     next_action = start
@@ -102,9 +103,11 @@ def real_time(duration_s: float, priority: int | None) -> dict:
         next_action += ACTION_PERIOD_S
         time.sleep(max(0.0, next_action - time.perf_counter()))
     runner.stop()
+    thread_s = time.perf_counter() - started
     runner.check()
     stats = runner.stats()
     stats["duration_s"] = now - start
+    stats["thread_s"] = thread_s  # from start() to the end of stop(): no more periods than this
     stats["sched_fifo"] = runner.realtime_scheduling
     return stats
 

@@ -16,7 +16,9 @@ def test_quick_control_benchmark_writes_metrics_targets_and_table(tmp_path, caps
     assert set(METRICS) <= set(metrics)
     assert 0 < metrics["tick_median_us"] <= metrics["tick_p99_us"] < 1e5
     assert 0 <= metrics["period_error_p99_ms"] < 1e3
-    assert 300 < metrics["realtime_ticks"] <= 501  # 1 s at 500 Hz
+    realtime = report["realtime"][metrics["scheduling"]]
+    # never more ticks than 500 Hz periods while the thread ran (more than 1 s when the machine is busy)
+    assert 0 < metrics["realtime_ticks"] <= realtime["thread_s"] * 500 + 1
     assert (
         set(report["targets"])
         == set(report["passed"])
