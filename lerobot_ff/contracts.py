@@ -5,6 +5,7 @@ are recognised without importing torch)."""
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from collections.abc import Mapping
@@ -53,7 +54,36 @@ def telemetry_path(root: str | Path, episode_index: int) -> Path:
 # --- provenance -----------------------------------------------------------------------------------
 
 PROVENANCE_PATH = "meta/lerobot_ff.json"
-"""A converted dataset's provenance sidecar, relative to the dataset root."""
+"""A dataset's provenance sidecar, relative to the dataset root: how ``ur_ff`` recorded it
+(``recording``) and, once converted, its action space (docs/ARCHITECTURE.md, *Provenance*)."""
+
+
+def read_provenance_file(root: str | Path) -> dict | None:
+    """The sidecar of the dataset at ``root`` as a dict, or None where there is none.
+
+    Raises:
+        ValueError: the sidecar is not a JSON object (named, with the parser's reason).
+    """
+    path = Path(root) / PROVENANCE_PATH
+    if not path.is_file():
+        return None
+    try:
+        provenance = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path} is not valid JSON: {exc}") from exc
+    if not isinstance(provenance, dict):
+        raise ValueError(f"{path} must hold a JSON object, got {type(provenance).__name__}")
+    return provenance
+
+
+def write_provenance_file(root: str | Path, provenance: Mapping) -> Path:
+    """Write ``provenance`` as the sidecar of the dataset at ``root`` (whole, or not at all)."""
+    path = Path(root) / PROVENANCE_PATH
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.partial")
+    partial.write_text(json.dumps(provenance, indent=2) + "\n")
+    partial.replace(path)
+    return path
 
 
 # --- the LeRobot release ----------------------------------------------------------------------------

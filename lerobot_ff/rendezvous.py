@@ -16,6 +16,11 @@ backend. So a device registers here when it connects and leaves when it disconne
 The ``LeRobotDataset`` hooks (:mod:`lerobot_ff.robots.ur_ff.dataset_hooks`) tell the connected
 robots (:func:`robots`) where a recording's episodes start and end.
 
+A policy's processor pipeline meets the robot here too: its provenance step
+(:class:`lerobot_ff.processors.provenance.PolicyProvenanceStep`, loaded with the checkpoint) calls
+:func:`join_policy` when it is built, and a robot asks :func:`policy` for the newest loaded one
+before it executes an action (``ur_ff``'s policy guard).
+
 Nothing here imports the project or LeRobot, so robots and teleoperators never import each other.
 Devices are held weakly (one dropped without ``disconnect()`` leaves by itself); a lock orders joins
 and leaves, and the introductions run outside it (``meet`` may take the device's own locks).
@@ -37,6 +42,7 @@ class Teleoperator(Protocol):
 
 _robots: list[tuple[weakref.ref, bool]] = []  # (robot, stream), in the order they joined
 _teleoperators: list[weakref.ref] = []
+_policies: list[weakref.ref] = []  # the provenance steps of loaded policies, oldest first
 _lock = threading.Lock()
 
 
@@ -76,6 +82,20 @@ def teleoperators() -> list[Any]:
     """The connected teleoperators of this process, oldest first."""
     with _lock:
         return _alive(_teleoperators)
+
+
+def join_policy(provenance_step: Any) -> None:
+    """A policy was loaded; ``provenance_step`` (held weakly) has its ``provenance`` (dict or None)."""
+    with _lock:
+        _policies[:] = [ref for ref in _policies if _kept(ref, provenance_step)]
+        _policies.append(weakref.ref(provenance_step))
+
+
+def policy() -> Any | None:
+    """The provenance step of the newest policy still loaded in this process, or None."""
+    with _lock:
+        alive = _alive(_policies)
+    return alive[-1] if alive else None
 
 
 def _alive(refs: list[weakref.ref]) -> list[Any]:

@@ -91,7 +91,7 @@ def convert_dataset(
         DatasetConversionError: before writing anything, listing what is wrong: missing or
             unnamed action feature, NaN/inf actions (episode and frame), episodes shorter than
             the spline needs, non-uniform timestamps, a corrupt or inconsistent file (info.json,
-            data or meta/episodes parquet, stats.json, a telemetry .npz), an output that exists
+            data or meta/episodes parquet, stats.json, a telemetry .npz, the provenance sidecar), an output that exists
             (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0.
     """
     from lerobot.utils.constants import HF_LEROBOT_HOME
@@ -100,6 +100,7 @@ def convert_dataset(
     from lerobot_ff.contracts import POSE_KEYS, telemetry_path
     from lerobot_ff.datasets.episode_fit import fit_episode
     from lerobot_ff.datasets.errors import DatasetConversionError
+    from lerobot_ff.datasets.provenance import read_provenance
     from lerobot_ff.datasets.source import load_source
     from lerobot_ff.datasets.telemetry import load_reference_log
     from lerobot_ff.datasets.writer import write_converted
@@ -119,6 +120,10 @@ def convert_dataset(
         )
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)
+    try:
+        recorded = read_provenance(root) or {}  # how ur_ff recorded the source: kept beside the new action space
+    except ValueError as error:
+        raise DatasetConversionError(f"cannot convert the dataset at {root}: {error}") from error
     h = 1.0 / source.fps
 
     fits, problems = {}, []
@@ -158,6 +163,7 @@ def convert_dataset(
             }
             for index, fit in fits.items()
         },
+        **({"recording": recorded["recording"]} if "recording" in recorded else {}),
     }
     write_converted(source, output_root, {index: fit.labels for index, fit in fits.items()}, provenance)
     return provenance

@@ -21,7 +21,7 @@ from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
 from lerobot.datasets.utils import serialize_dict
 from tqdm import tqdm
 
-from lerobot_ff.contracts import PROVENANCE_PATH
+from lerobot_ff.contracts import write_provenance_file
 from lerobot_ff.datasets.source import EPISODES_DIR, STATS_PATH, SourceDataset
 
 
@@ -110,7 +110,7 @@ def write_converted(
         stats["action"] = serialize_dict(aggregate_action_stats(list(episode_stats.values())))
         _write_json(stats, stats_path)
 
-        _write_json(provenance, staging / PROVENANCE_PATH)
+        write_provenance_file(staging, provenance)
         _move_into_place(staging, output_root)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)

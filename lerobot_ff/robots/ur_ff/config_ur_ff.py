@@ -42,6 +42,10 @@ class UrFfConfig(RobotConfig):
         0.05  # spline mode: largest control-point change (m / rad) per action
     )
     stream_cutoff_hz: float | None = 10.0  # stream mode: low-pass of the device's finite-difference velocity
+    # Run a policy whose action space or recording controller does not match reference_mode (refused
+    # otherwise: robots/ur_ff/policy_guard.py). Exists to run the paper's ablation, a policy trained on
+    # feedforward data rolled out position-only; never needed for a matched policy.
+    allow_mismatched_policy: bool = False
 
     # Admittance gains: K (N/m, N m/rad), virtual mass (kg, kg m^2), damping (None: critical)
     stiffness_translation: float = 800.0

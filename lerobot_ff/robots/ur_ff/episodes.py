@@ -9,7 +9,9 @@ are (:mod:`lerobot_ff.robots.ur_ff.dataset_hooks`):
   period lerobot-record runs before saving is not the episode's) as ``episode_XXXXXX.npz``, with
   the index the dataset gave the episode, into ``telemetry_dir`` or else
   ``<dataset root>/meta/ff_telemetry``;
-- ``clear_episode_buffer`` (re-record) discards the open log.
+- ``clear_episode_buffer`` (re-record) discards the open log;
+- a saved episode also joins the ``recording`` entry of the dataset's provenance sidecar
+  (:func:`lerobot_ff.robots.ur_ff.recording.record_episode`).
 
 Scripts that know their episodes call :meth:`EpisodeTelemetry.start` / :meth:`EpisodeTelemetry.end`.
 A failure of the control loop or a disconnect saves the open episode as it stands. With
@@ -34,6 +36,8 @@ import numpy as np
 from lerobot_ff.contracts import telemetry_file_name, telemetry_path
 from lerobot_ff.control import ControlLoop, TelemetryLog
 from lerobot_ff.control.telemetry import save_rows
+
+from .recording import record_episode
 
 logger = logging.getLogger(__name__)
 
@@ -69,8 +73,11 @@ class Episode:
 class EpisodeTelemetry:
     """The episode logs of one connection of a robot's control ``loop`` (a dataset-hook listener)."""
 
-    def __init__(self, loop: ControlLoop, telemetry_dir: str | Path | None = None):
+    def __init__(
+        self, loop: ControlLoop, telemetry_dir: str | Path | None = None, recording: dict | None = None
+    ):
         self.loop = loop
+        self.recording = recording  # the robot's recording settings, for the dataset's provenance
         self.telemetry_dir = None if telemetry_dir is None else Path(telemetry_dir)
         self.episode: Episode | None = None
         self.observed_at: float | None = None  # s, driver clock of the latest observation
@@ -111,6 +118,8 @@ class EpisodeTelemetry:
             if self.stopped or episode is None or episode.dataset is not dataset:
                 return
             self._close(self._path(index, dataset), end=episode.last_frame + 1.0 / dataset.fps)
+            if self.recording is not None:
+                record_episode(dataset.root, self.recording, index)
 
     def episode_cleared(self, dataset) -> None:
         """``dataset`` discarded its buffered episode (re-record): discard its log."""

@@ -18,6 +18,8 @@ rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validat
 - an all-zero pose (0.6.1's RTC queue zero-pads its prefix; the base origin is unreachable) is
   read as "no new target": the previous accepted action is repeated;
 - extra observation keys that lerobot-rollout sends when it returns home are ignored;
+- a loaded policy trained for another action space or recording controller is refused
+  (:mod:`lerobot_ff.robots.ur_ff.policy_guard`; ``allow_mismatched_policy`` runs it);
 - spline mode takes one control point per knot (``1 / action_fps``): a point that arrives before
   the curve has used the newest one replaces it (lerobot-rollout returns home at 50 Hz), so the
   curve stays C2 and follows the latest pose; a warning says so once per burst (until the actions
@@ -66,6 +68,8 @@ from . import dataset_hooks
 from .actions import parse_action
 from .config_ur_ff import UrFfConfig
 from .episodes import EpisodeTelemetry, idle_log
+from .policy_guard import PolicyGuard
+from .recording import recording_settings
 
 logger = logging.getLogger(__name__)
 
@@ -109,6 +113,7 @@ class UrFf(Robot):
         self.loop: ControlLoop | None = None
         self.runner: RealTimeRunner | None = None
         self.episodes: EpisodeTelemetry | None = None  # this connection's telemetry episodes
+        self.policy_guard = PolicyGuard(config)  # refuses a policy trained for another controller
         self._realtime = config.backend == "rtde" or config.sim_realtime
         self._failure: BaseException | None = None
         self._last_pose: np.ndarray | None = None  # last accepted pose target / control point
@@ -178,7 +183,9 @@ class UrFf(Robot):
         self._failure = None
         self._observed_rotvec.reset()
         self._last_pose = self._last_gripper = None
-        self.episodes = EpisodeTelemetry(self.loop, self.config.telemetry_dir)
+        self.episodes = EpisodeTelemetry(
+            self.loop, self.config.telemetry_dir, recording=recording_settings(self.config)
+        )
         if self._realtime:
             self.runner = RealTimeRunner(
                 self.loop, on_failure=self._on_failure, priority=self.config.control_thread_priority
@@ -360,6 +367,7 @@ class UrFf(Robot):
     def send_action(self, action: Mapping) -> dict:
         """Validate ``action``, update the reference (and gripper); return what was accepted."""
         self._raise_if_failed()
+        self.policy_guard.check()  # PolicyMismatchError before a mismatched policy's action moves the robot
         stream = self.config.reference_mode == "stream"
         pose, gripper = parse_action(action, require_pose=not stream)
         if not stream and not np.any(pose):
