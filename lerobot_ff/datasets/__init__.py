@@ -4,6 +4,7 @@
 :func:`read_provenance` reads back how a dataset was converted.
 """
 
-from lerobot_ff.datasets.provenance import PROVENANCE_PATH, read_provenance
+from lerobot_ff.contracts import PROVENANCE_PATH
+from lerobot_ff.datasets.provenance import read_provenance
 
 __all__ = ["PROVENANCE_PATH", "read_provenance"]

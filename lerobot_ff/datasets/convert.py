@@ -120,8 +120,8 @@ def convert_dataset(
         )
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)
-    try:
-        recorded = read_provenance(root) or {}  # how ur_ff recorded the source: kept beside the new action space
+    try:  # how ur_ff recorded the source: kept beside the new action space
+        recorded = read_provenance(root) or {}
     except ValueError as error:
         raise DatasetConversionError(f"cannot convert the dataset at {root}: {error}") from error
     h = 1.0 / source.fps

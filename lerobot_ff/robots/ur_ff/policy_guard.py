@@ -99,14 +99,18 @@ def policy_mismatches(config: UrFfConfig, provenance: dict) -> tuple[list[str], 
     if recording is None:
         noted.append("the controller that recorded the policy's demonstrations is unknown")
     else:
-        recorded_by = f"its demonstrations were recorded {_feedforward(recording.get('velocity_feedforward'))}"
+        recorded_by = (
+            f"its demonstrations were recorded {_feedforward(recording.get('velocity_feedforward'))}"
+        )
         if bool(recording.get("velocity_feedforward")) != robot["velocity_feedforward"]:
             refused.append(
                 f"{recorded_by} (reference_mode {recording.get('reference_mode')!r}), but this robot runs "
                 f"{_feedforward(robot['velocity_feedforward'])} (reference_mode {config.reference_mode!r})"
             )
-        for key in WARNED_SETTINGS:
-            if key in recording and recording[key] != robot[key]:
+        for (
+            key
+        ) in WARNED_SETTINGS:  # None: not a setting of that mode (interpolation outside finite_difference)
+            if recording.get(key) is not None and robot[key] is not None and recording[key] != robot[key]:
                 noted.append(f"{key}: recorded with {recording[key]!r}, this robot has {robot[key]!r}")
         if recording.get("other_settings"):
             noted.append(
@@ -144,7 +148,9 @@ def check_policy_matches(config: UrFfConfig, provenance: dict | None) -> list[st
     if not refused:
         return noted
     if config.allow_mismatched_policy:
-        return [f"running a mismatched policy (allow_mismatched_policy): {reason}" for reason in refused] + noted
+        return [
+            f"running a mismatched policy (allow_mismatched_policy): {reason}" for reason in refused
+        ] + noted
     dataset = provenance.get("dataset") or {}
     source = f" (trained on {dataset['repo_id']})" if dataset.get("repo_id") else ""
     raise PolicyMismatchError(
