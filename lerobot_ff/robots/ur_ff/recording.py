@@ -34,14 +34,18 @@ def action_space_of(reference_mode: str) -> str | None:
 
 
 def recording_settings(config: UrFfConfig) -> dict:
-    """The controller settings a demonstration depends on (units in the names: Hz, N/m, N m/rad, kg)."""
+    """The controller settings a demonstration depends on (units: Hz, N/m, N m/rad, kg, kg m^2);
+    ``interpolation`` and ``acceleration_feedforward`` are None outside the mode that has them
+    (finite_difference, spline)."""
     return {
         "robot": "ur_ff",
         "backend": config.backend,
         "reference_mode": config.reference_mode,
         "interpolation": config.interpolation if config.reference_mode == "finite_difference" else None,
         "velocity_feedforward": config.reference_mode in VELOCITY_FEEDFORWARD_MODES,
-        "acceleration_feedforward": config.reference_mode == "spline" and config.acceleration_feedforward,
+        "acceleration_feedforward": config.acceleration_feedforward
+        if config.reference_mode == "spline"
+        else None,
         "action_fps": float(config.action_fps),
         "control_rate_hz": float(config.control_rate_hz),
         "stiffness_translation": float(config.stiffness_translation),
