@@ -14,7 +14,7 @@ the train config, naming the dataset, and the preprocessor): before the stock fu
 wrapper puts the step, with the dataset's provenance sidecar (:func:`policy_provenance`), into the
 preprocessor. ``lerobot_train`` imports that function by name, so the wrapper replaces it in every
 module holding the stock one (``lerobot.scripts.lerobot_train``, or ``__main__`` under ``python -m``);
-installed on LeRobot 0.6.1 only (the signature is pinned in tests/test_policy_provenance.py).
+installed on LeRobot 0.6.1 only (its parameters are pinned in tests/test_policy_provenance.py).
 A dataset without a sidecar (foreign data) gives the step ``provenance=None``: the guard warns.
 """
 
@@ -42,14 +42,19 @@ logger = logging.getLogger(__name__)
 STEP_NAME = "ff_policy_provenance"
 PREPROCESSOR_FILE = "policy_preprocessor.json"  # LeRobot's POLICY_PREPROCESSOR_DEFAULT_NAME + .json
 TRAIN_UTILS = "lerobot.common.train_utils"
-SAVE_CHECKPOINT_SIGNATURE = (  # LeRobot 0.6.1's, as inspect.signature prints it
-    "(checkpoint_dir: pathlib.Path, step: int, cfg: lerobot.configs.train.TrainPipelineConfig, "
-    "policy: lerobot.policies.pretrained.PreTrainedPolicy, optimizer: torch.optim.optimizer.Optimizer, "
-    "scheduler: torch.optim.lr_scheduler.LRScheduler | None = None, "
-    "preprocessor: lerobot.processor.pipeline.PolicyProcessorPipeline | None = None, "
-    "postprocessor: lerobot.processor.pipeline.PolicyProcessorPipeline | None = None, "
-    "num_processes: int | None = None, batch_size: int | None = None, "
-    "model_state_dict: dict | None = None, optim_state_dict: dict | None = None) -> None"
+SAVE_CHECKPOINT_PARAMETERS = (  # LeRobot 0.6.1's, in order; the wrapper binds cfg and preprocessor by name
+    "checkpoint_dir",
+    "step",
+    "cfg",
+    "policy",
+    "optimizer",
+    "scheduler",
+    "preprocessor",
+    "postprocessor",
+    "num_processes",
+    "batch_size",
+    "model_state_dict",
+    "optim_state_dict",
 )
 HOOK_MARK = "lerobot_ff_stock_save_checkpoint"
 
@@ -165,7 +170,7 @@ def install_training_hook() -> bool:
     train_utils = sys.modules[TRAIN_UTILS]
     stock = train_utils.save_checkpoint
     stock = getattr(stock, HOOK_MARK, stock)
-    if str(inspect.signature(stock)) != SAVE_CHECKPOINT_SIGNATURE:
+    if tuple(inspect.signature(stock).parameters) != SAVE_CHECKPOINT_PARAMETERS:
         logger.warning(
             "lerobot_ff: %s.save_checkpoint%s is not the one it wraps: checkpoints carry no provenance",
             TRAIN_UTILS,
