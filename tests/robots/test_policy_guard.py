@@ -5,11 +5,13 @@ dataset's sidecar): ``recording`` as ``ur_ff`` writes it (``recording_settings``
 converted dataset, the spline's ``action_space`` and ``knot_spacing_s``.
 """
 
+import logging
+
 import pytest
 
 from lerobot_ff.robots.ur_ff import UrFfConfig
 from lerobot_ff.robots.ur_ff.policy_guard import OPT_IN, PolicyMismatchError, check_policy_matches
-from lerobot_ff.robots.ur_ff.recording import recording_settings
+from lerobot_ff.robots.ur_ff.recording import record_episode, recording_settings
 
 FPS = 15.0  # Hz
 
@@ -129,3 +131,23 @@ def test_a_policy_without_provenance_runs_with_a_note():
         robot_config("spline", 10.0), {"action_space": "bspline", "knot_spacing_s": 0.1}
     )
     assert notes == ["the controller that recorded the policy's demonstrations is unknown"]
+
+
+def test_a_resumed_recording_with_other_settings_keeps_the_first_and_lists_the_rest(tmp_path, caplog):
+    from lerobot_ff.datasets import read_provenance
+
+    (tmp_path / "meta").mkdir()
+    (tmp_path / "meta" / "info.json").write_text("{}")
+    first, other = (
+        recording_settings(robot_config("finite_difference")),
+        recording_settings(robot_config("position")),
+    )
+    record_episode(tmp_path, first, 0)
+    record_episode(tmp_path, first, 1)
+    with caplog.at_level(logging.WARNING):
+        record_episode(tmp_path, other, 2)
+    assert "episode 2" in caplog.text and "velocity_feedforward" in caplog.text
+    record_episode(tmp_path, first, 1)  # saved again (a rewrite): listed once
+    provenance = read_provenance(tmp_path)
+    assert provenance["action_space"] == "pose"
+    assert provenance["recording"] == {**first, "episodes": [0, 1], "other_settings": {"2": other}}

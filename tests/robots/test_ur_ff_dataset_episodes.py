@@ -10,7 +10,9 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
 from lerobot_ff.contracts import telemetry_path
+from lerobot_ff.datasets import read_provenance
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig, dataset_hooks
+from lerobot_ff.robots.ur_ff.recording import recording_settings
 from lerobot_ff.robots.ur_ff.ur_ff import POSE_KEYS
 
 pytest.importorskip("mujoco")
@@ -116,6 +118,14 @@ def test_one_log_per_episode_covering_its_frames_not_the_reset(tmp_path):
         robot.disconnect()
     folder = tmp_path / "dataset" / "meta" / "ff_telemetry"
     assert sorted(path.name for path in folder.iterdir()) == [f"episode_{i:06d}.npz" for i in range(3)]
+    # Beside the data: how the robot recorded it, for the policies trained on it (the policy guard).
+    provenance = read_provenance(tmp_path / "dataset")
+    assert provenance == {
+        "action_space": "pose",
+        "recording": {**recording_settings(robot.config), "episodes": [0, 1, 2]},
+    }
+    assert provenance["recording"]["velocity_feedforward"] is True
+    assert provenance["recording"]["action_fps"] == FPS
     for index, (step, frame_times) in enumerate(zip(steps, times, strict=True)):
         log = load_log(telemetry_path(tmp_path / "dataset", index))
         assert {"t", "x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command", "limit_flags"} <= set(log)
@@ -143,6 +153,7 @@ def test_re_recorded_episode_keeps_the_numbering(tmp_path):
     finally:
         robot.disconnect()
     assert dataset.meta.total_episodes == 3
+    assert read_provenance(tmp_path / "dataset")["recording"]["episodes"] == [0, 1, 2]  # the retake once
     folder = tmp_path / "dataset" / "meta" / "ff_telemetry"
     assert sorted(path.name for path in folder.iterdir()) == [f"episode_{i:06d}.npz" for i in range(3)]
     second, third = load_log(folder / "episode_000001.npz"), load_log(folder / "episode_000002.npz")
