@@ -171,3 +171,24 @@ def test_image_features_inside_the_data_files_are_kept_byte_for_byte(make_datase
     np.testing.assert_array_equal(
         frame["action"].numpy(), episode_labels(tmp_path / "out")[1][5].astype(np.float32)
     )
+
+
+def test_a_ur_ff_recording_keeps_how_it_was_recorded_beside_its_new_action_space(make_dataset, tmp_path):
+    from lerobot_ff.contracts import PROVENANCE_PATH
+    from lerobot_ff.datasets.convert import convert_dataset
+    from lerobot_ff.datasets.errors import DatasetConversionError
+    from lerobot_ff.robots.ur_ff import UrFfConfig
+    from lerobot_ff.robots.ur_ff.recording import record_episode, recording_settings
+
+    source = make_dataset("recorded", [episode_actions(60, 0.0)], camera="image")
+    settings = recording_settings(UrFfConfig(backend="mujoco", action_fps=FPS))
+    record_episode(source, settings, 0)  # as ur_ff does when the dataset saves the episode
+    provenance = convert_dataset(repo_id="test/ur_ff_pose", root=source, output_root=tmp_path / "out")
+    assert read_provenance(tmp_path / "out") == provenance
+    assert provenance["action_space"] == "bspline"  # the recording's "pose" is what it was converted from
+    assert provenance["recording"] == {**settings, "episodes": [0]}
+
+    (source / PROVENANCE_PATH).write_text("{not json")
+    with pytest.raises(DatasetConversionError, match="lerobot_ff.json is not valid JSON"):
+        convert_dataset(repo_id="test/ur_ff_pose", root=source, output_root=tmp_path / "again")
+    assert not (tmp_path / "again").exists()
