@@ -13,9 +13,10 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "lerobot"
 NOISE = ("Traceback", "OSError", "File ", "The above exception", "FFmpeg version", "raise ", "ctypes", "^")
 
 
-def run_cli(name: str, *args: str, cwd: Path, timeout_s: float = 300.0) -> str:
+def run_cli(name: str, *args: str, cwd: Path, timeout_s: float = 300.0, fails: bool = False) -> str:
     """Run console script ``name`` with ``args`` in ``cwd`` offline and headless; returns its output
-    (stdout and stderr). A non-zero exit fails the test with the end of that output."""
+    (stdout and stderr). A non-zero exit fails the test with the end of that output (``fails``: a
+    zero exit does, the command must refuse)."""
     env = {
         **os.environ,
         "HF_HUB_OFFLINE": "1",
@@ -32,7 +33,9 @@ def run_cli(name: str, *args: str, cwd: Path, timeout_s: float = 300.0) -> str:
         text=True,
         timeout=timeout_s,
     )
-    if proc.returncode != 0:
+    if fails:
+        assert proc.returncode != 0, f"{name} {' '.join(args)}\nexited with 0, expected a refusal"
+    elif proc.returncode != 0:
         lines = [line for line in proc.stdout.splitlines() if not line.lstrip().startswith(NOISE)]
         tail = "\n".join(lines[-60:])
         raise AssertionError(f"{name} {' '.join(args)}\nexited with {proc.returncode}:\n{tail}")

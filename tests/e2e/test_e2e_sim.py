@@ -20,6 +20,7 @@ import pytest
 import yaml
 
 from lerobot_ff.contracts import ACTION_KEYS
+from lerobot_ff.policy_provenance import read_policy_provenance
 from tests.e2e.cli import CONFIGS, run_cli
 from tests.e2e.tiny_act import TINY_ACT
 
@@ -234,6 +235,12 @@ def test_train_act_writes_a_checkpoint_for_ur_ff_features(checkpoint, recording)
     assert config["output_features"]["action"]["shape"] == [len(ACTION_KEYS)]
     train_config = json.loads((model / "train_config.json").read_text())
     assert Path(train_config["dataset"]["root"]) == recording.root
+    # The checkpoint carries how ur_ff recorded its dataset (policy_preprocessor.json), for the guard.
+    provenance = read_policy_provenance(model)
+    assert provenance["action_space"] == "pose"
+    assert provenance["recording"]["reference_mode"] == RECORD_CONFIG["robot"]["reference_mode"]
+    assert provenance["recording"]["action_fps"] == FPS and provenance["recording"]["velocity_feedforward"]
+    assert provenance["dataset"] == {"repo_id": REPO_ID, "root": str(recording.root.resolve())}
     losses = {int(step): float(loss) for step, loss in re.findall(r"step:(\d+) .*? loss:([-\d.e+]+)", output)}
     assert sorted(losses) == list(range(1, TRAIN_STEPS + 1))
     assert all(np.isfinite(list(losses.values())))
@@ -300,6 +307,9 @@ def test_act_trains_on_the_spline_action_space_and_runs_in_spline_mode(converted
     config = json.loads((model / "config.json").read_text())
     assert config["output_features"]["action"]["shape"] == [len(ACTION_KEYS)]
     assert f"step:{TRAIN_STEPS} " in output
+    provenance = read_policy_provenance(model)
+    assert provenance["action_space"] == "bspline" and provenance["knot_spacing_s"] == pytest.approx(1 / FPS)
+    assert provenance["recording"]["reference_mode"] == RECORD_CONFIG["robot"]["reference_mode"]
     # Its actions are control points: the env's ur_ff evaluates them as a streaming B-spline.
     info = evaluate(model, workdir / "eval" / "act_bspline", workdir, "--env.reference_mode=spline")
     assert info["overall"]["n_episodes"] == 1
@@ -308,24 +318,47 @@ def test_act_trains_on_the_spline_action_space_and_runs_in_spline_mode(converted
 # --- lerobot-rollout, lerobot-teleoperate ------------------------------------------------------------
 
 
-@pytest.mark.parametrize("mode", ["finite_difference", "spline"])
-def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, workdir, mode):
-    model, _ = checkpoint
-    telemetry = workdir / f"rollout_telemetry_{mode}"
-    output = run_cli(
+def rollout(model: Path, workdir: Path, mode: str, telemetry: Path, *args: str, fails: bool = False) -> str:
+    """lerobot-rollout of ``model`` on ur_ff in ``mode`` for 3 s; returns its output."""
+    return run_cli(
         "lerobot-rollout",
         f"--config_path={CONFIGS / 'sim_rollout.yaml'}",
         f"--policy.path={model}",
         "--duration=3",
         SIM_CAMERAS,
         "--robot.sim_seed=0",
-        f"--robot.reference_mode={mode}",  # spline: the pose policy's actions act as control points
+        f"--robot.reference_mode={mode}",
         f"--robot.telemetry_dir={telemetry}",  # no dataset: the whole run is one log
         # An untrained policy may point anywhere: keep the TCP 10 cm above the fixture (m).
         "--robot.workspace_min_m=[-0.9, -0.9, 0.25]",
+        *args,
         cwd=workdir,
+        fails=fails,
     )
+
+
+def test_rollout_refuses_a_pose_policy_on_a_spline_reference(checkpoint, workdir):
+    model, _ = checkpoint
+    telemetry = workdir / "rollout_telemetry_refused"
+    output = rollout(model, workdir, "spline", telemetry, fails=True)
+    assert "PolicyMismatchError: ur_ff refuses to execute this policy (trained on local/ff_sim)" in output
+    assert (
+        "the policy outputs pose actions (pose targets), but reference_mode 'spline' takes bspline" in output
+    )
+    assert "--robot.allow_mismatched_policy=true" in output
+    (x_d,) = run_log(telemetry, ("x_d",))
+    assert np.abs(x_d - x_d[0]).max() == 0.0  # no action of the policy reached the reference
+
+
+@pytest.mark.parametrize("mode", ["finite_difference", "spline"])
+def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, workdir, mode):
+    model, _ = checkpoint
+    telemetry = workdir / f"rollout_telemetry_{mode}"
+    # spline: the pose policy's actions act as control points, a mismatch run on purpose (the ablation flag).
+    ablation = ("--robot.allow_mismatched_policy=true",) if mode == "spline" else ()
+    output = rollout(model, workdir, mode, telemetry, *ablation)
     assert "Base strategy control loop started" in output and "Rollout finished" in output
+    assert ("running a mismatched policy (allow_mismatched_policy)" in output) == (mode == "spline")
     assert "Could not return to initial position" not in output
     # Returning home sends 50 Hz poses: a spline robot keeps the latest for each knot, and says so.
     assert ("arrive faster than action_fps" in output) == (mode == "spline")
