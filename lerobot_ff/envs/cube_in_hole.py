@@ -55,6 +55,7 @@ class CubeInHoleEnv(gym.Env):
         stiffness_rotation: float = 40.0,
         mass_translation: float = 5.0,
         mass_rotation: float = 0.08,
+        allow_mismatched_policy: bool = False,
         cameras: tuple[str, ...] = CAMERAS,
         camera_width: int = 640,
         camera_height: int = 480,
@@ -82,6 +83,7 @@ class CubeInHoleEnv(gym.Env):
                 stiffness_rotation=stiffness_rotation,
                 mass_translation=mass_translation,
                 mass_rotation=mass_rotation,
+                allow_mismatched_policy=allow_mismatched_policy,
                 sim_cameras={name: self.camera_size for name in self.cameras},
                 id="ff_cube_in_hole",
             )
@@ -170,6 +172,8 @@ class FfCubeInHoleEnv(EnvConfig):
     stiffness_rotation: float = 40.0
     mass_translation: float = 5.0
     mass_rotation: float = 0.08
+    # ur_ff's policy guard: run a policy trained for another action space or controller (the ablation)
+    allow_mismatched_policy: bool = False
     cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
     camera_width: int = 640
     camera_height: int = 480
@@ -213,6 +217,7 @@ class FfCubeInHoleEnv(EnvConfig):
             "stiffness_rotation": self.stiffness_rotation,
             "mass_translation": self.mass_translation,
             "mass_rotation": self.mass_rotation,
+            "allow_mismatched_policy": self.allow_mismatched_policy,
             "cameras": tuple(self.cameras),
             "camera_width": self.camera_width,
             "camera_height": self.camera_height,

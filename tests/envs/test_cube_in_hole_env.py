@@ -47,10 +47,11 @@ def operate(env, action_space: str = "pose", fps: float = 15.0):
 
 
 def test_lerobot_eval_builds_it_from_the_config():
-    config = make_env_config("ff_cube_in_hole", **SMALL)
+    config = make_env_config("ff_cube_in_hole", allow_mismatched_policy=True, **SMALL)
     envs = make_env(config, n_envs=1)
     vec = envs["ff_cube_in_hole"][0]
     try:
+        assert vec.envs[0].unwrapped.robot.config.allow_mismatched_policy  # --env.allow_mismatched_policy
         observation, info = vec.reset(seed=[0])
         policy_features = env_to_policy_features(config)
         batch = preprocess_observation(observation)
