@@ -256,6 +256,13 @@ class Auditor:
         self.audit = LimitAudit()
         self._last_command = None
 
+    def restart(self) -> None:
+        """Drain the telemetry so far into a discarded audit; later calls count only what follows."""
+        from lerobot_ff.control import LimitAudit
+
+        self()
+        self.audit = LimitAudit()
+
     def __call__(self):
         from lerobot_ff.control import TelemetryLog, audit_telemetry
 

@@ -57,6 +57,7 @@ def test_fuzzed_actions_keep_every_limit_on_every_tick(robots, mode, sequence, t
         robot = fuzz.make_robot(mode)
         robots[mode] = (robot, fuzz.Auditor(robot), fuzz.pose_of(robot))
     robot, auditor, home = robots[mode]
+    auditor.restart()  # this example's ticks only: a breach names the example that caused it
     stream = mode == "stream"
     valid = fuzz.accepted_kinds(stream)
     for kind, position, tilt, gripper, key, bad in sequence:
