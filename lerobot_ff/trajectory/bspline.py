@@ -164,6 +164,11 @@ class StreamingBSpline:
     ``max_point_step`` (units of the points, scalar or ``(dim,)``) clips each new point's change
     relative to the previous one; ``num_clipped`` counts the points that were clipped.
 
+    A point pushed after a sample has already padded its slot revises the curve there (a sample
+    taken before it arrived no longer matches); :meth:`push_unsampled` instead puts it into the first
+    slot no sample has used, the slots in between holding the newest point as the samples saw it, so
+    the curve sampled so far is unchanged (a late point costs one knot of lag, never a jump).
+
     ``replace_last(point)`` swaps the newest pushed point for another while no sample has used it
     (no segment sampled so far reaches it: segment ``i`` uses points up to ``P_{i+2}``), so the
     curve sampled so far is unchanged and stays C2; points arriving faster than the knots can then
@@ -233,6 +238,28 @@ class StreamingBSpline:
         self.last_index += 1
         self._ring[self.last_index % self._capacity] = point
         return point.copy()
+
+    @property
+    def first_unsampled_index(self) -> int:
+        """Index of the first control point that no sample has used (padded or not): the point after
+        the newest, or ``P_{i+3}`` once segment ``i`` has been sampled, whichever is later."""
+        if self._latest_sampled is None:
+            return self.last_index + 1
+        return max(self.last_index + 1, self._latest_sampled + 3)
+
+    def push_unsampled(self, point) -> tuple[np.ndarray, int]:
+        """Append ``point`` ``(dim,)`` at :attr:`first_unsampled_index`; the slots before it that samples
+        already padded with the newest point keep holding it. Returns the point stored (after
+        clipping, as :meth:`push`) and how many slots were held (0 when on time)."""
+        if self.t0 is None:
+            raise RuntimeError("StreamingBSpline.push_unsampled() before reset(point, t0)")
+        point = self._check_point(point)
+        held = self.first_unsampled_index - self.last_index - 1
+        newest = self._ring[self.last_index % self._capacity].copy()
+        for _ in range(held):
+            self.last_index += 1
+            self._ring[self.last_index % self._capacity] = newest
+        return self.push(point), held
 
     def knot_index(self, t: float) -> int:
         """Index ``i`` of the knot interval ``[t_i, t_{i+1})`` holding ``t`` (s), counting a time within

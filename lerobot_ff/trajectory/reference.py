@@ -41,6 +41,7 @@ class Accepted:
     pose: np.ndarray  # (6,) what the reference follows: spline: the control point stored; else the pose given
     replaced: bool = False  # spline: it replaced the newest control point (faster than the knots)
     restarted: bool = False  # spline: the curve had come to rest; its knot grid restarted there first
+    held: int = 0  # spline: knots held at the newest point (samples had padded them before it arrived)
 
 
 @runtime_checkable
@@ -221,6 +222,15 @@ class SplineReference(_ReferenceBase):
         self._last_point = self.spline.push(_unwrap_against(pose, self._last_point))
         self._last_update_time = t
 
+    def append_unsampled(self, t: float, pose) -> int:
+        """Like :meth:`update`, but ``pose`` goes to the first control point no sample has used
+        (:meth:`StreamingBSpline.push_unsampled`): the curve sampled so far is never revised.
+        Returns the knots held at the previous point (0 when the point arrived in time)."""
+        pose, t = check_pose(pose), _check_time(t)
+        self._last_point, held = self.spline.push_unsampled(_unwrap_against(pose, self._last_point))
+        self._last_update_time = t
+        return held
+
     def replace_last(self, t: float, pose) -> None:
         """Like :meth:`update`, but ``pose`` replaces the newest control point, which no sample may have
         used yet (:meth:`StreamingBSpline.replace_last`); ``ValueError`` otherwise, nothing changed."""
@@ -231,20 +241,23 @@ class SplineReference(_ReferenceBase):
 
     def offer(self, t: float, pose) -> Accepted:
         """One control point per knot: a point arriving before the curve has used the newest one
-        replaces it (the curve stays C2, the latest pose wins), any other is appended. If the curve
-        had come to rest before ``t``'s knot interval, the knot grid first restarts at rest there, at
-        ``t``. Returns the point stored (clipped by ``max_point_step``, unwrapped)."""
+        replaces it (the curve stays C2, the latest pose wins), any other is appended at the first
+        knot no sample has used: a point arriving after the 500 Hz samples have padded its slot (a
+        late action, an RTC seam's revised first point) never rewrites what was sampled, so the
+        reference stays C2 (:meth:`append_unsampled`). If the curve had come to rest before ``t``'s
+        knot interval, the knot grid first restarts at rest there, at ``t``. Returns the point stored
+        (clipped by ``max_point_step``, unwrapped)."""
         pose, t = check_pose(pose), _check_time(t)
         spline = self.spline
         restarted = spline.last_index < spline.knot_index(t) - 1
         if restarted:
             self.reset(self.sample(t)[0], t)
-        replaced = spline.can_replace_last
+        replaced, held = spline.can_replace_last, 0
         if replaced:
             self.replace_last(t, pose)
         else:
-            self.update(t, pose)
-        return Accepted(spline.point(spline.last_index), replaced, restarted)
+            held = self.append_unsampled(t, pose)
+        return Accepted(spline.point(spline.last_index), replaced, restarted, held)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         values = self.spline.sample_array(t)  # rows: pose, rotvec rates, rotvec accelerations
