@@ -10,11 +10,15 @@ and MuJoCo load only when used.
 __version__ = "0.1.0"
 
 # Registration by import (the order is irrelevant): processor steps, robot, env, teleoperators,
-# and the ff_rtc inference engine (deferred until lerobot.rollout is imported).
+# the ff_rtc inference engine (deferred until lerobot.rollout is imported) and the pi0.5 preflight
+# (deferred until LeRobot's pi05 is imported).
 from lerobot_ff import processors  # noqa: E402,F401
 from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
 from lerobot_ff.robots import ur_ff  # noqa: E402,F401
-from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401
 from lerobot_ff.rollout.hook import install_when_rollout_loads  # noqa: E402
+from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401
 
 install_when_rollout_loads()
+from lerobot_ff.preflight import install_when_pi05_loads  # noqa: E402
+
+install_when_pi05_loads()
