@@ -48,6 +48,13 @@ CASES = {
     "ur_rollout.yaml": (rollout_config, ["--policy.type=act"]),
     "sim_eval.yaml": (eval_config, ["--policy.type=act"]),
     "sim_train_act.yaml": (None, []),
+    "train_act_cpu.yaml": (None, []),
+    "train_pi05_pose.yaml": (None, []),
+    "train_pi05_spline.yaml": (None, []),
+    "sim_rollout_pi05_rtc.yaml": (rollout_config, ["--policy.type=pi05"]),
+    "sim_rollout_pi05_rtc_spline.yaml": (rollout_config, ["--policy.type=pi05"]),
+    "ur_rollout_pi05_rtc.yaml": (rollout_config, ["--policy.type=pi05"]),
+    "ur_rollout_pi05_rtc_spline.yaml": (rollout_config, ["--policy.type=pi05"]),
 }
 
 
@@ -75,6 +82,8 @@ def test_config_parses_with_its_cli(name):
     if robot is not None:
         assert robot.type == "ur_ff"
         assert robot.backend == ("mujoco" if name.startswith("sim_") else "rtde")
+    if name.startswith("train_"):
+        assert not config.policy.push_to_hub and config.policy.chunk_size == 50
 
 
 def test_sim_configs_agree_on_rates_cameras_and_paths():
@@ -109,3 +118,54 @@ def test_hardware_configs_record_in_stream_mode_and_deploy_pose_targets():
     assert rollout.robot.reference_mode == "finite_difference"
     assert set(rollout.robot.cameras) == set(record.robot.cameras)
     assert rollout.fps == record.dataset.fps == rollout.robot.action_fps
+
+
+def test_pi05_training_configs_follow_the_paper():
+    from lerobot.configs import NormalizationMode
+
+    for name, mode in (("train_pi05_pose.yaml", "pose"), ("train_pi05_spline.yaml", "spline")):
+        train = parse(name)
+        policy = train.policy
+        assert policy.type == "pi05" and str(policy.pretrained_path) == "lerobot/pi05_base"
+        assert (policy.dtype, policy.gradient_checkpointing, policy.use_relative_actions) == (
+            "bfloat16",
+            True,
+            False,
+        )
+        assert (train.steps, train.batch_size) == (40_000, 32)
+        assert policy.normalization_mapping["ACTION"] == NormalizationMode.QUANTILES
+        assert policy.normalization_mapping["STATE"] == NormalizationMode.QUANTILES
+        assert train.dataset.root.endswith("_bspline") == (mode == "spline")
+    cpu, pose = parse("train_act_cpu.yaml"), parse("train_pi05_pose.yaml")
+    assert (cpu.policy.type, cpu.policy.device) == ("act", "cpu")
+    assert (cpu.dataset.repo_id, cpu.dataset.root) == (pose.dataset.repo_id, pose.dataset.root)
+
+
+RTC_ROLLOUTS = {
+    "sim_rollout_pi05_rtc.yaml": "finite_difference",
+    "sim_rollout_pi05_rtc_spline.yaml": "spline",
+    "ur_rollout_pi05_rtc.yaml": "finite_difference",
+    "ur_rollout_pi05_rtc_spline.yaml": "spline",
+}
+
+
+@pytest.mark.parametrize("name", sorted(RTC_ROLLOUTS))
+@pytest.mark.parametrize("engine", ["ff_rtc", "rtc"])
+def test_rtc_rollout_configs_fit_a_50_action_chunk_with_either_engine(name, engine):
+    """The guided prefix is always real leftover (execution_horizon <= queue_threshold), a chunk
+    leaves room for the threshold, and --inference.type=rtc takes the same fields."""
+    from lerobot.rollout.inference.factory import RTCInferenceConfig
+
+    CASES[name] = (rollout_config, ["--policy.type=pi05", f"--inference.type={engine}"])
+    try:
+        config = parse(name)
+    finally:
+        CASES[name] = (rollout_config, ["--policy.type=pi05"])
+    inference = config.inference
+    assert isinstance(inference, RTCInferenceConfig) and inference.type == engine
+    assert config.robot.reference_mode == RTC_ROLLOUTS[name]
+    assert config.fps == config.robot.action_fps
+    chunk = config.policy.chunk_size  # 50, pi05's default
+    assert inference.rtc.execution_horizon <= inference.queue_threshold < chunk
+    assert inference.rtc.prefix_attention_schedule.value == "EXP"
+    assert inference.queue_threshold / config.fps >= 0.8  # s of queued actions when a chunk is requested
