@@ -9,6 +9,7 @@ BENCHMARKS: dict[str, str] = {
     "control": "lerobot_ff.benchmarks.control",
     "fit": "lerobot_ff.benchmarks.fit",
     "fuzz": "lerobot_ff.benchmarks.fuzz",
+    "seams": "lerobot_ff.benchmarks.seams",
     "sim": "lerobot_ff.benchmarks.sim",
 }
 

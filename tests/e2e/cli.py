@@ -8,14 +8,21 @@ import sys
 from pathlib import Path
 
 BIN = Path(sys.executable).parent  # the virtual environment's console scripts
-CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "lerobot"
+REPO = Path(__file__).resolve().parents[2]
+CONFIGS = REPO / "configs" / "lerobot"
 # Lines of LeRobot's torchcodec fallback warning (a traceback per FFmpeg version), not worth a report.
 NOISE = ("Traceback", "OSError", "File ", "The above exception", "FFmpeg version", "raise ", "ctypes", "^")
 
 
-def run_cli(name: str, *args: str, cwd: Path, timeout_s: float = 300.0) -> str:
+def run_cli(
+    name: str, *args: str, cwd: Path, timeout_s: float = 300.0, tiny_pi05_hub: Path | None = None
+) -> str:
     """Run console script ``name`` with ``args`` in ``cwd`` offline and headless; returns its output
-    (stdout and stderr). A non-zero exit fails the test with the end of that output."""
+    (stdout and stderr). A non-zero exit fails the test with the end of that output.
+
+    With ``tiny_pi05_hub`` (the hub cache of tests/helpers/tiny_pi05.py) the script runs through
+    ``python -m tests.helpers.tiny_pi05``: the stock entry point with the tiny π0.5 sizes in place
+    and the stand-in tokenizer found in that cache."""
     env = {
         **os.environ,
         "HF_HUB_OFFLINE": "1",
@@ -23,8 +30,13 @@ def run_cli(name: str, *args: str, cwd: Path, timeout_s: float = 300.0) -> str:
         "WANDB_MODE": "disabled",
         "HF_LEROBOT_HOME": str(cwd / "hf_lerobot_home"),
     }
+    command = [str(BIN / name)]
+    if tiny_pi05_hub is not None:
+        env["HF_HUB_CACHE"] = str(tiny_pi05_hub)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+        command = [sys.executable, "-m", "tests.helpers.tiny_pi05", name]
     proc = subprocess.run(
-        [str(BIN / name), *args],
+        [*command, *args],
         cwd=cwd,
         env=env,
         stdout=subprocess.PIPE,

@@ -33,6 +33,7 @@ STAND_IN_COMMIT = "0" * 40  # snapshot name of the stand-in (a real one is a git
 VOCAB = 512  # tokens: text vocabulary of the shrunk PaliGemma (the stand-in tokenizer uses fewer)
 WIDTH = 64  # hidden size of both Gemmas
 DEPTH = 2  # layers of both Gemmas
+HEADS = 8  # attention heads of both Gemmas, as the full ones (compute_layer_complete assumes 8)
 VISION_WIDTH = 32  # SigLIP hidden size
 IMAGE_SIZE = 56  # px: square image the policy resizes to (16 SigLIP patches of 14 px)
 TOKENIZER_MAX_LENGTH = 64  # tokens of the prompt
@@ -48,7 +49,12 @@ INFERENCE_STEPS = 3  # flow-matching steps (pi05: 10)
 def _tiny_gemma(modeling):
     def get_gemma_config(variant: str):
         modeling_config = modeling.GemmaConfig(
-            width=WIDTH, depth=DEPTH, mlp_dim=2 * WIDTH, num_heads=2, num_kv_heads=1, head_dim=WIDTH // 2
+            width=WIDTH,
+            depth=DEPTH,
+            mlp_dim=2 * WIDTH,
+            num_heads=HEADS,
+            num_kv_heads=1,
+            head_dim=WIDTH // HEADS,
         )
         if variant not in ("gemma_300m", "gemma_2b"):
             raise ValueError(f"Unknown variant: {variant}")

@@ -1,0 +1,129 @@
+"""π0.5 with Real-Time Chunking end to end, through the stock CLIs: ``lerobot-train`` fine-tunes the
+tiny π0.5 (tests/helpers/tiny_pi05.py, as ``policy.pretrained_path``) for a few steps on the session's
+small simulation recording converted to splines, with configs/lerobot/train_pi05_spline.yaml; then
+``lerobot-rollout`` runs it with sim_rollout_pi05_rtc_spline.yaml in real-time simulation for a few
+seconds, once with ``--inference.type=ff_rtc`` and once with the stock ``rtc``.
+
+The spline reference in the telemetry must stay C2 across the chunk seams: its jerk, piecewise
+constant between knots, is at every control tick within the range of the ticks beside it (a jump
+of the acceleration would show as one tick's jerk hundreds of times its neighbours').
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from tests.e2e.cli import CONFIGS, run_cli
+from tests.helpers.tiny_pi05 import (
+    IMAGE_SIZE,
+    INFERENCE_STEPS,
+    TOKENIZER_MAX_LENGTH,
+    make_tiny_pi05_checkpoint,
+)
+
+pytestmark = pytest.mark.slow
+
+TRAIN_STEPS = 2
+ROLLOUT_S = 6.0
+QUEUE_THRESHOLD = 40  # actions: a chunk every ~10 executed actions, so a few seconds see several seams
+TINY_CONFIG = (  # the tiny checkpoint's settings, which the YAML's policy.type=pi05 would reset
+    f"--policy.image_resolution=[{IMAGE_SIZE}, {IMAGE_SIZE}]",
+    f"--policy.num_inference_steps={INFERENCE_STEPS}",
+    f"--policy.tokenizer_max_length={TOKENIZER_MAX_LENGTH}",
+)
+
+
+@pytest.fixture(scope="module")
+def trained(sim_dataset, tmp_path_factory):
+    """(fine-tuned pretrained_model dir, hub cache, work dir)."""
+    from tests.sim_dataset import CAMERA_SIZE
+
+    work = tmp_path_factory.mktemp("pi05_rtc")
+    base = make_tiny_pi05_checkpoint(work, cameras={"front": CAMERA_SIZE})
+    hub = work / "hub"
+    output = work / "train"
+    run_cli(
+        "lerobot-train",
+        f"--config_path={CONFIGS / 'train_pi05_spline.yaml'}",
+        f"--dataset.repo_id={sim_dataset.bspline_repo_id}",
+        f"--dataset.root={sim_dataset.bspline_root}",
+        f"--policy.pretrained_path={base}",
+        "--policy.device=cpu",
+        "--policy.dtype=float32",
+        "--policy.gradient_checkpointing=false",
+        *TINY_CONFIG,
+        f"--steps={TRAIN_STEPS}",
+        "--batch_size=2",
+        "--num_workers=0",
+        f"--save_freq={TRAIN_STEPS}",
+        "--log_freq=1",
+        f"--output_dir={output}",
+        cwd=work,
+        tiny_pi05_hub=hub,
+    )
+    model = output / "checkpoints" / "last" / "pretrained_model"
+    assert (model / "model.safetensors").is_file()
+    return model, hub, work
+
+
+def jerk_outliers(t: np.ndarray, xdd: np.ndarray) -> tuple[int, float]:
+    """(ticks whose jerk leaves its neighbours' range, largest ratio to that range) of a reference
+    linear acceleration ``xdd`` (N, 3) m/s^2 sampled at times ``t`` (N,) s. (The angular part is
+    not piecewise linear in time: the spline runs on rotation vectors.)"""
+    jerk = np.diff(xdd, axis=0) / np.diff(t)[:, None]  # (N-1, 3) m/s^3
+    scale = np.abs(jerk).max() + 1e-12
+    left, mid, right = jerk[:-4], jerk[2:-2], jerk[4:]  # neighbours two ticks away: across a knot
+    low, high = np.minimum(left, right), np.maximum(left, right)
+    excess = np.maximum(low - mid, mid - high).clip(min=0)
+    tolerance = 1e-6 * scale
+    ratio = float((excess / (high - low + tolerance)).max())
+    return int((excess > tolerance).any(axis=1).sum()), ratio
+
+
+@pytest.mark.parametrize("engine", ["ff_rtc", "rtc"])
+def test_rollout_of_the_fine_tuned_pi05_keeps_the_spline_reference_c2_across_seams(trained, engine):
+    model, hub, work = trained
+    telemetry = work / f"telemetry_{engine}"
+    output = run_cli(
+        "lerobot-rollout",
+        f"--config_path={CONFIGS / 'sim_rollout_pi05_rtc_spline.yaml'}",
+        f"--policy.path={model}",
+        f"--inference.type={engine}",
+        f"--inference.queue_threshold={QUEUE_THRESHOLD}",
+        "--device=cpu",
+        f"--duration={ROLLOUT_S}",
+        "--robot.sim_cameras={front: [64, 48]}",
+        "--robot.sim_seed=0",
+        f"--robot.telemetry_dir={telemetry}",
+        "--robot.workspace_min_m=[-0.9, -0.9, 0.25]",  # a barely trained policy: stay above the fixture
+        "--return_to_initial_position=false",
+        cwd=work,
+        timeout_s=400.0,
+        tiny_pi05_hub=hub,
+    )
+    assert "Rollout finished" in output
+    if engine == "ff_rtc":
+        summary = re.search(
+            r"ff_rtc: (\d+) chunks merged, (\d+) executed; first skip (\d+); "
+            r"skip = consumed for every chunk: (\w+)",
+            output,
+        )
+        assert summary, output[-3000:]
+        merged, executed, first_skip, skips_match = summary.groups()
+        assert int(executed) >= 3, summary.group(0)  # at least two seams executed
+        assert (first_skip, skips_match) == ("0", "True")
+    (log,) = telemetry.glob("*.npz")
+    data = np.load(log)
+    t, x_d, xdd_d = data["t"], data["x_d"], data["xdd_d"]
+    moved = np.linalg.norm(x_d[:, :3] - x_d[0, :3], axis=1).max()
+    assert moved > 1e-3, moved  # m: the policy moved the reference
+    jumped = xdd_d[:, :3].copy()
+    jumped[len(t) // 2 :] += 0.01  # m/s^2: the check sees a jump of this size
+    assert jerk_outliers(t, jumped)[0] > 0
+    outliers, ratio = jerk_outliers(t, xdd_d[:, :3])
+    assert outliers == 0, (
+        f"{outliers} ticks with an acceleration jump (worst {ratio:.1f}x the neighbours' range)"
+    )
