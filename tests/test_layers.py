@@ -30,6 +30,9 @@ ALLOWED = {
     "teleoperators.omy_l100": {"trajectory", "contracts", "rendezvous"},
     "teleoperators.ff_scripted": {"sim", "trajectory", "contracts", "rendezvous"},  # sim: the scene geometry
     "envs": {"robots", "sim", "contracts"},
+    "compat": set(),
+    "rollout": {"compat"},  # --inference.type=ff_rtc
+    "preflight": {"compat"},  # the pi0.5 preflight
 }
 TRAJECTORY_EXTERNAL = {"numpy", "scipy"}  # trajectory/ is the math alone
 
