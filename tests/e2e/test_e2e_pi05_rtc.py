@@ -127,3 +127,27 @@ def test_rollout_of_the_fine_tuned_pi05_keeps_the_spline_reference_c2_across_sea
     assert outliers == 0, (
         f"{outliers} ticks with an acceleration jump (worst {ratio:.1f}x the neighbours' range)"
     )
+
+
+def test_training_without_the_base_weights_stops_with_what_is_missing(sim_dataset, tmp_path):
+    """train_pi05_pose.yaml fine-tunes lerobot/pi05_base: with an empty hub cache offline, stock
+    lerobot-train stops at the preflight instead of training a randomly initialised pi0.5."""
+    with pytest.raises(AssertionError) as failure:
+        run_cli(
+            "lerobot-train",
+            f"--config_path={CONFIGS / 'train_pi05_pose.yaml'}",
+            f"--dataset.repo_id={sim_dataset.repo_id}",
+            f"--dataset.root={sim_dataset.root}",
+            "--policy.device=cpu",
+            "--policy.dtype=float32",
+            *TINY_CONFIG,
+            "--steps=1",
+            "--num_workers=0",
+            f"--output_dir={tmp_path / 'train'}",
+            cwd=tmp_path,
+            tiny_pi05_hub=tmp_path / "empty_hub",  # the shrink too: nothing full-size is ever built
+        )
+    message = str(failure.value)
+    assert "Pi05PreflightError" in message and "lerobot/pi05_base/model.safetensors not found" in message
+    assert "hf download lerobot/pi05_base" in message
+    assert not (tmp_path / "train" / "checkpoints").exists()
