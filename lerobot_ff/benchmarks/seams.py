@@ -159,7 +159,6 @@ def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURA
     engine = StockEngine() if engine_name == "rtc" else FFEngine()
     reference = make_reference(mode, period_s=1 / FPS, interpolation="linear")
     reference.reset(motion(np.zeros(1))[0], 0.0)
-    ticks = int(round(CONTROL_HZ / FPS))
     dt = 1.0 / CONTROL_HZ
     periods = int(duration_s * FPS)
     pending = None  # (ready period, chunk, index, latency)
@@ -188,9 +187,10 @@ def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURA
             chunk_of.append(-1)
         else:
             phase = float(action[6])
-            reference.offer(t, denormalise(action[:6].numpy()))
+            reference.offer(period / FPS, denormalise(action[:6].numpy()))  # the action time, exact
             chunk_of.append(merged)
-        for _ in range(ticks):
+        # the 500 Hz ticks up to the next action's time (33 or 34; the tick at that time follows it)
+        while t + dt < (period + 1) / FPS - 1e-9:
             t += dt
             x = reference.sample(t)
             v_jump[period] = max(v_jump[period], float(np.linalg.norm(x[1][:3] - x_prev[1][:3])))
