@@ -2,7 +2,7 @@
 
 Wrappers of LeRobot internals (``--inference.type=ff_rtc``, the π0.5 preflight, the policy
 provenance guard) are written against LeRobot :data:`SUPPORTED_LEROBOT_VERSION`, whose signatures
-``tests/test_compat.py`` and ``tests/rollout/test_rollout_hook.py`` pin; on any other version
+``tests/rollout/test_rollout_hook.py`` and ``tests/policies/test_pi05_preflight.py`` pin; on any other version
 :func:`require_supported_lerobot` refuses with a clear message.
 
 :func:`when_imported` runs an installer once a LeRobot module has been imported: at once if it

@@ -85,3 +85,28 @@ def test_weights_that_do_not_load_are_refused_not_replaced_by_random_ones(tiny_p
     save_file(tensors, broken / preflight.WEIGHTS_FILE)
     with use_hub_cache(hub), shrunk_pi05(), pytest.raises(preflight.Pi05PreflightError, match="did not load"):
         load(broken)
+
+
+def test_the_wrapped_pi05_internals_are_the_ones_of_lerobot_0_6_1():
+    """The preflight wraps PI05Policy.from_pretrained (this signature, which calls load_state_dict on
+    the model it builds) and checks the tokenizer repo processor_pi05 asks for."""
+    import inspect
+
+    from lerobot.policies.pi05 import PI05Policy, processor_pi05
+
+    stock = PI05Policy.from_pretrained.lerobot_ff_stock
+    assert list(inspect.signature(stock).parameters)[1:] == [
+        "pretrained_name_or_path",
+        "config",
+        "force_download",
+        "resume_download",
+        "proxies",
+        "token",
+        "cache_dir",
+        "local_files_only",
+        "revision",
+        "strict",
+        "kwargs",
+    ]
+    assert "model.load_state_dict(" in inspect.getsource(stock)
+    assert f'tokenizer_name="{preflight.TOKENIZER_REPO}"' in inspect.getsource(processor_pi05)
