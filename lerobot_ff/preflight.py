@@ -29,6 +29,7 @@ PI05_MODULE = "lerobot.policies.pi05.modeling_pi05"
 BASE_MODEL = "lerobot/pi05_base"  # what configs/lerobot/train_pi05_*.yaml fine-tune
 TOKENIZER_REPO = "google/paligemma-3b-pt-224"  # processor_pi05's TokenizerProcessorStep (gated)
 TOKENIZER_FILE = "tokenizer_config.json"
+TOKENIZER_FILES = ' --include "*.json" --include "tokenizer*"'  # the tokenizer, not the 3B weights
 WEIGHTS_FILE = "model.safetensors"
 
 
@@ -54,13 +55,13 @@ def resolve_hub_file(repo_or_dir: str | Path, filename: str, revision: str | Non
         return None
 
 
-def _how_to_get(repo: str, gated: bool) -> str:
+def _how_to_get(repo: str, gated: bool, files: str = "") -> str:
     login = (
         f"accept its licence on https://huggingface.co/{repo} and log in (`hf auth login`), then "
         if gated
         else ""
     )
-    return f"{login}`hf download {repo}` with network access (HF_HUB_OFFLINE unset)"
+    return f"{login}`hf download {repo}{files}` with network access (HF_HUB_OFFLINE unset)"
 
 
 def check_pi05_files(pretrained: str | Path, revision: str | None = None) -> Path:
@@ -81,7 +82,7 @@ def check_pi05_files(pretrained: str | Path, revision: str | None = None) -> Pat
     if resolve_hub_file(TOKENIZER_REPO, TOKENIZER_FILE) is None:
         raise Pi05PreflightError(
             f"the π0.5 tokenizer {TOKENIZER_REPO} ({TOKENIZER_FILE}) is not {where}. It is gated: "
-            f"{_how_to_get(TOKENIZER_REPO, gated=True)}."
+            f"{_how_to_get(TOKENIZER_REPO, gated=True, files=TOKENIZER_FILES)}."
         )
     return weights
 

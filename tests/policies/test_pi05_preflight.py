@@ -66,7 +66,9 @@ def test_a_missing_tokenizer_stops_with_how_to_get_it(tiny_pi05, tmp_path):
     with (
         use_hub_cache(tmp_path / "empty_hub"),
         shrunk_pi05(),
-        pytest.raises(preflight.Pi05PreflightError, match=rf"{TOKENIZER_REPO}.*gated.*hf auth login"),
+        pytest.raises(
+            preflight.Pi05PreflightError, match=rf"{TOKENIZER_REPO}.*gated.*hf auth login.*--include"
+        ),
     ):
         load(checkpoint)
 
