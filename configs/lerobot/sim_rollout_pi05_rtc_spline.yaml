@@ -10,15 +10,15 @@
 # on pose actions: sim_rollout_pi05_rtc.yaml. Without a GPU add --device=cpu (slow).
 #
 # RTC settings for a 50-action chunk at 15 fps (3.3 s of actions per chunk). Full pi0.5 with
-# guidance takes roughly 0.1-0.3 s per chunk on one GPU (benchmarks/gpu_pi05.py), i.e. 2-5 actions:
+# guidance is expected to take 0.1-0.3 s per chunk on one GPU (not measured here yet; measure
+# yours with benchmarks/gpu_pi05.py), i.e. 2-5 actions:
 # - queue_threshold 25: a chunk is requested when 25 actions (1.7 s) are left, so a chunk that is
 #   up to 1.7 s late still finds actions queued, and each chunk executes about 25 of its 50 actions;
 # - execution_horizon 20: the guided prefix, always covered by real leftover (20 <= 25 - delay, no
 #   held rows) and well past the delay (2-5 actions, frozen with weight 1);
 # - prefix_attention_schedule EXP: the weights after the frozen actions fall off faster than LINEAR,
 #   so the overlap just after the delay follows the previous plan and its end the new observation;
-# - max_guidance_weight 10: LeRobot's default clip of the guidance weight (1-10 is the range that
-#   keeps the flow stable at 10 denoising steps).
+# - max_guidance_weight 10: LeRobot's default clip of the guidance weight.
 strategy:
   type: base
 robot:

@@ -8,7 +8,8 @@
 # on pose actions: ur_rollout_pi05_rtc.yaml. Cameras and fps as in ur_record.yaml.
 #
 # RTC settings for a 50-action chunk at 30 fps (1.7 s of actions per chunk). Full pi0.5 with
-# guidance takes roughly 0.1-0.3 s per chunk on one GPU (benchmarks/gpu_pi05.py), i.e. 3-9 actions:
+# guidance is expected to take 0.1-0.3 s per chunk on one GPU (not measured here yet; measure
+# yours with benchmarks/gpu_pi05.py), i.e. 3-9 actions:
 # - queue_threshold 25: a chunk is requested when 25 actions (0.83 s) are left, about 3x the
 #   expected latency, so the queue does not run dry; each chunk executes about 25 of its actions;
 # - execution_horizon 15: the guided prefix, covered by real leftover (15 <= 25 - delay) and past

@@ -26,6 +26,7 @@ def teleoperate_config():
 
 
 def rollout_config():
+    import lerobot.scripts.lerobot_rollout  # noqa: F401  (registers the camera types, as the CLI does)
     from lerobot.rollout import RolloutConfig
 
     return RolloutConfig
