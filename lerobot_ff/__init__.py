@@ -3,7 +3,8 @@
 Importing this package registers every LeRobot type it provides (robot ``ur_ff``,
 teleoperators ``omy_l100`` and ``ff_scripted``, env ``ff_cube_in_hole``, processor steps
 ``ff_delta_to_velocity`` and ``ff_bspline``) and the rollout inference engine ``ff_rtc``
-(registered once ``lerobot.rollout`` is imported; see :mod:`lerobot_ff.rollout.hook`). Hardware SDKs
+(registered once ``lerobot.rollout`` is imported; see :mod:`lerobot_ff.rollout.hook`), and installs
+the π0.5 preflight (:mod:`lerobot_ff.preflight`, once LeRobot's π0.5 is imported). Hardware SDKs
 and MuJoCo load only when used.
 """
 
