@@ -33,6 +33,8 @@ class VelocityPlant:
         self.external_wrench = external_wrench
         self.twist_command = np.zeros(6)
         self.acceleration_limit = math.inf  # m/s^2, of the last command
+        self.pose_target: np.ndarray | None = None  # servoL: the pose servoed to on every step
+        self.lookahead_s = 0.1  # s, servoL
         self._accel = np.zeros(6)
         self._error = np.zeros(6)
 
@@ -46,16 +48,26 @@ class VelocityPlant:
 
     def command_twist(self, twist: np.ndarray, acceleration: float) -> None:
         """speedL: track ``twist`` with at most ``acceleration`` m/s^2 (linear norm; rotation x 3)."""
+        self.pose_target = None
         self.twist_command[...] = twist
         self.acceleration_limit = float(acceleration)
 
     def command_pose(self, pose: np.ndarray, lookahead_time: float, gain: float) -> None:
-        """servoL model: a proportional pose servo, twist = (pose - current) / lookahead (s)."""
-        pose_error(np.asarray(pose, float), self.pose, self._error)
-        self.command_twist(self._error / max(lookahead_time, 1e-3), math.inf)
+        """servoL model: a proportional pose servo, twist = (pose - current) / lookahead (s), kept
+        servoing to ``pose`` on every step until the next command (as the controller does)."""
+        self.pose_target = np.array(pose, dtype=float)
+        self.lookahead_s = max(float(lookahead_time), 1e-3)
+        self.acceleration_limit = math.inf
+        self._servo()
+
+    def _servo(self) -> None:
+        pose_error(self.pose_target, self.pose, self._error)
+        np.divide(self._error, self.lookahead_s, out=self.twist_command)
 
     def step(self, dt: float) -> None:
         """Advance dt s: first-order twist loop with acceleration cap, then integrate the pose."""
+        if self.pose_target is not None:
+            self._servo()
         gain = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)
         np.subtract(self.twist_command, self.twist, out=self._accel)
         self._accel *= gain / dt
@@ -66,8 +78,12 @@ class VelocityPlant:
         self.twist += self._accel * dt
         integrate_pose(self.pose, self.twist, dt, self.pose)
 
-    def stop(self) -> None:
+    def stop(self, deceleration: float | None = None) -> None:
+        """Brake to rest, at ``deceleration`` m/s^2 if given (else the last command's limit)."""
+        self.pose_target = None
         self.twist_command[:] = 0.0
+        if deceleration is not None:
+            self.acceleration_limit = float(deceleration)
 
 
 class PlantDriver:

@@ -40,6 +40,11 @@ class FakeUR:
         self.tcp = None
         self.payload = None
         self.ft_zeroed = False
+        self.controller_time = 0.0  # s, the controller's clock
+        self.watchdog_timeout_s: float | None = None  # 1 / setWatchdog's min_frequency; None: off
+        self.last_input_time = 0.0  # s, controller clock of the last RTDE input
+        self.watchdog_tripped_at: float | None = None  # s, controller clock
+        self.program_stop_deceleration = 2.0  # m/s^2: the fake's assumption for a program stop
         ROBOTS[hostname] = self
 
     def record(self, name: str, *args) -> bool:
@@ -47,7 +52,24 @@ class FakeUR:
             self.calls.append((name, args))
             if not self.connected:
                 raise RuntimeError("RTDE control: not connected to the robot")
+            self.last_input_time = self.controller_time  # every RTDE input feeds the watchdog
             return name not in self.refuse and self.safety_mode in (1, 2) and self.program_running
+
+    def advance(self, duration_s: float) -> None:
+        """The controller runs ``duration_s`` s (whole periods, at least one) with no new input."""
+        with self.lock:
+            for _ in range(max(1, round(duration_s / self.period_s))):
+                self.controller_time += self.period_s
+                timeout = self.watchdog_timeout_s
+                if (
+                    timeout is not None
+                    and self.program_running
+                    and self.controller_time - self.last_input_time > timeout
+                ):
+                    self.watchdog_tripped_at = self.controller_time
+                    self.program_running = False
+                    self.plant.stop(self.program_stop_deceleration)
+                self.plant.step(self.period_s)
 
     def names(self) -> list[str]:
         with self.lock:
@@ -113,6 +135,17 @@ class RTDEControlInterface:
                 robot.plant.command_pose(np.array(arg0, dtype=float), arg4, arg5)
         return ok
 
+    def setWatchdog(self, min_frequency: float = 10.0) -> bool:
+        robot = self._robot
+        ok = robot.record("setWatchdog", min_frequency)
+        if ok:
+            with robot.lock:
+                robot.watchdog_timeout_s = 1.0 / min_frequency if min_frequency > 0 else None
+        return ok
+
+    def kickWatchdog(self) -> bool:
+        return self._robot.record("kickWatchdog")
+
     def speedStop(self, a: float = 10.0) -> bool:
         self._robot.record("speedStop", a)
         with self._robot.lock:
@@ -150,8 +183,7 @@ class RTDEControlInterface:
 
     def waitPeriod(self, arg0: datetime.timedelta) -> None:
         robot = self._robot
-        with robot.lock:
-            robot.plant.step(robot.period_s)
+        robot.advance(robot.period_s)
         wait_until(arg0.total_seconds() + robot.period_s)
 
     def isConnected(self) -> bool:

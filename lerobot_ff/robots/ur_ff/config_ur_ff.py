@@ -8,6 +8,7 @@ from lerobot.cameras import CameraConfig
 from lerobot.robots.config import RobotConfig
 
 from lerobot_ff.control.safety import SafetyLimits
+from lerobot_ff.robots.ur_ff.drivers.rtde import check_watchdog_frequency
 from lerobot_ff.trajectory.reference import MODES
 
 BACKENDS = ("rtde", "mujoco")
@@ -29,6 +30,9 @@ class UrFfConfig(RobotConfig):
     backend: str = "rtde"  # "rtde" (hardware) or "mujoco" (lerobot_ff.sim)
     control_rate_hz: float = 500.0  # 500 on e-Series, 125 on CB3
     control_thread_priority: int | None = None  # SCHED_FIFO 1..99 for the control thread (needs CAP_SYS_NICE)
+    # rtde: the controller stops the robot if no command arrives for 1/f s (a frozen Python process);
+    # None: off (not recommended: ur_rtde then keeps executing the last speedL twist)
+    watchdog_min_frequency_hz: float | None = 10.0
     command_interface: str = "speedl"  # "speedl" (integrated twist) or "servol" (integrated pose)
     servo_lookahead_time_s: float = 0.1  # servoL only, 0.03..0.2
     servo_gain: float = 300.0  # servoL only, 100..2000
@@ -135,6 +139,7 @@ class UrFfConfig(RobotConfig):
             raise ValueError(
                 f"control_thread_priority must be in 1..99 (SCHED_FIFO) or None, got {self.control_thread_priority}"
             )
+        check_watchdog_frequency(self.watchdog_min_frequency_hz, self.control_rate_hz)
         for name, size in self.sim_cameras.items():
             if len(size) != 2 or min(size) < 1:
                 raise ValueError(f"sim_cameras[{name!r}] must be (width, height) in pixels, got {size}")

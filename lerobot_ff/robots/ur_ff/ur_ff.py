@@ -218,7 +218,9 @@ class UrFf(Robot):
             )
         from lerobot_ff.robots.ur_ff.drivers.rtde import RtdeDriver
 
-        return RtdeDriver(cfg.robot_ip, period_s=period_s)
+        return RtdeDriver(
+            cfg.robot_ip, period_s=period_s, watchdog_min_frequency_hz=cfg.watchdog_min_frequency_hz
+        )
 
     def _make_gripper(self):
         if self.config.backend == "mujoco":

@@ -4,6 +4,14 @@ ur_rtde commands report refusal by returning False rather than raising, and rais
 when the connection is gone: every call goes through :meth:`RtdeDriver._call`, which turns both
 into :class:`DriverError` naming the call and the robot's safety mode. ``rtde_control`` and
 ``rtde_receive`` are imported inside :meth:`RtdeDriver.connect` only.
+
+A frozen Python process must not leave the robot moving, and nothing in Python can guarantee that.
+ur_rtde's control script keeps executing the last command on its own: its speed thread re-issues
+``speedl(target, a, t=time)`` in a loop (speedL's ``time`` argument does not end the motion), its servo
+thread keeps servoing to the last servoL pose. So :meth:`RtdeDriver.connect` arms the controller's RTDE
+watchdog (``setWatchdog(f)``, ``rtde_set_watchdog(..., f, "stop")`` in the script) and every command
+kicks it (``kickWatchdog``): if no input arrives for 1/f s, the controller stops the program and the
+robot brakes, whatever the PC is doing; the next command is then refused and raises DriverError.
 """
 
 from __future__ import annotations
@@ -19,6 +27,17 @@ from lerobot_ff.control.driver import SAFETY_MODE_NAMES, DriverError, RobotState
 logger = logging.getLogger(__name__)
 
 
+def check_watchdog_frequency(min_frequency_hz: float | None, control_rate_hz: float) -> None:
+    """ValueError unless None or 0 < min_frequency_hz <= control_rate_hz / 2 (Hz)."""
+    if min_frequency_hz is None:
+        return
+    if not 0 < min_frequency_hz <= control_rate_hz / 2:
+        raise ValueError(
+            f"watchdog_min_frequency_hz must be in (0, {control_rate_hz / 2:g}] Hz (half the control rate) "
+            f"or None (off), got {min_frequency_hz}"
+        )
+
+
 class RtdeDriver:
     """A UR e-Series (or CB3 at 125 Hz) through ``RTDEControlInterface``/``RTDEReceiveInterface``.
 
@@ -26,6 +45,8 @@ class RtdeDriver:
         robot_ip: the controller's address; the robot must be in Remote Control mode.
         period_s: control period, s (0.002 = 500 Hz on e-Series).
         stop_deceleration: deceleration for speedStop (m/s^2) / servoStop (rad/s^2).
+        watchdog_min_frequency_hz: the controller stops the robot when commands stop arriving for
+            1/f s (f in Hz, at most half the control rate); None leaves the watchdog off.
 
     The wrench is ``getActualTCPForce()``: base frame, payload-compensated by the controller
     (see :meth:`set_payload`), the force the environment applies at the TCP.
@@ -33,10 +54,18 @@ class RtdeDriver:
 
     wrench_frame = "base"
 
-    def __init__(self, robot_ip: str, period_s: float = 0.002, stop_deceleration: float = 2.0):
+    def __init__(
+        self,
+        robot_ip: str,
+        period_s: float = 0.002,
+        stop_deceleration: float = 2.0,
+        watchdog_min_frequency_hz: float | None = 10.0,
+    ):
         self.robot_ip = robot_ip
         self.period_s = float(period_s)
         self.stop_deceleration = float(stop_deceleration)
+        check_watchdog_frequency(watchdog_min_frequency_hz, 1.0 / self.period_s)
+        self.watchdog_min_frequency_hz = watchdog_min_frequency_hz
         self._control = None
         self._receive = None
         self._mode: str | None = None  # "speed" or "servo": which stop to use
@@ -57,6 +86,12 @@ class RtdeDriver:
                 f"could not connect to the UR at {self.robot_ip} at {frequency:.0f} Hz: {exc}. "
                 "Is the robot powered, in Remote Control mode, and reachable?"
             ) from exc
+        if self.watchdog_min_frequency_hz is not None:
+            try:
+                self._call(self._control, "setWatchdog", float(self.watchdog_min_frequency_hz))
+            except DriverError:
+                self.disconnect()
+                raise
 
     def disconnect(self) -> None:
         """Stop the robot (speedStop/servoStop), end the control script, close both interfaces.
@@ -103,8 +138,22 @@ class RtdeDriver:
         if result is False:
             raise DriverError(
                 f"the UR at {self.robot_ip} refused {name} (it returned False){self._safety_note()}"
+                f"{self._program_note()}"
             )
         return result
+
+    def _program_note(self) -> str:
+        try:
+            if self._control.isProgramRunning():
+                return ""
+        except Exception:  # noqa: BLE001 - best effort, only to name the cause
+            return ""
+        if self.watchdog_min_frequency_hz is None:
+            return "; the control script is not running"
+        return (
+            "; the control script is not running (the controller's watchdog stops it when no command "
+            f"arrives for {1.0 / self.watchdog_min_frequency_hz:.3f} s)"
+        )
 
     # --- state -----------------------------------------------------------------------------
 
@@ -144,12 +193,19 @@ class RtdeDriver:
         control, _ = self._interfaces()
         self._call(control, "speedL", twist.tolist(), float(acceleration), float(dt))
         self._mode = "speed"
+        self._kick(control)
 
     def command_pose(self, pose: np.ndarray, dt: float, lookahead_time: float, gain: float) -> None:
         """servoL(pose, speed, acceleration, time, lookahead_time, gain); speed and acceleration are unused by UR."""
         control, _ = self._interfaces()
         self._call(control, "servoL", pose.tolist(), 0.0, 0.0, float(dt), float(lookahead_time), float(gain))
         self._mode = "servo"
+        self._kick(control)
+
+    def _kick(self, control) -> None:
+        """kickWatchdog: ur_rtde sends it without waiting for the controller (like speedL)."""
+        if self.watchdog_min_frequency_hz is not None:
+            self._call(control, "kickWatchdog")
 
     def stop(self) -> None:
         """Decelerate to rest: servoStop after servoL, speedStop otherwise."""
