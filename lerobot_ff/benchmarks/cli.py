@@ -18,7 +18,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("name", choices=sorted(BENCHMARKS), help="which benchmark to run")
     parser.add_argument("--output", required=True, help="path of the JSON file to write")
     parser.add_argument("--quick", action="store_true", help="small sizes only (for tests and smoke runs)")
+    parser.add_argument(
+        "--load",
+        action="store_true",
+        help="control only: also run the 500 Hz loop beside a policy (ACT on the CPU) and camera rendering",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    return int(importlib.import_module(BENCHMARKS[args.name]).main(output=args.output, quick=args.quick) or 0)
+    options = {"quick": args.quick}
+    if getattr(args, "load", False):
+        if args.name != "control":
+            print(f"lerobot-ff bench {args.name}: --load is an option of `bench control` only")
+            return 2
+        options["load"] = True
+    return int(importlib.import_module(BENCHMARKS[args.name]).main(output=args.output, **options) or 0)

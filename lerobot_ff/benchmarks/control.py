@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from lerobot_ff.benchmarks.control_load import CONDITIONS, Loads
 from lerobot_ff.benchmarks.report import machine_info, write_report
 from lerobot_ff.control import (
     AdmittanceController,
@@ -36,6 +37,9 @@ PERIOD_S = 0.002
 ACTION_PERIOD_S = 1 / 30
 HOME = np.array([0.4, 0.1, 0.35, 0.0, 3.1, 0.2])
 TARGETS = {"tick_median_us_max": 50.0, "tick_p99_us_max": 250.0, "period_error_p99_ms_max": 0.5}
+# --load: under every load, p99 period error within 0.5 ms and no gap between commands over 2 periods
+LOAD_TARGETS = {"load_period_error_p99_ms_max": 0.5, "load_command_gap_periods_max": 2.0}
+LOAD_CAMERA_SIZE = (640, 480)  # px, width x height (quick: 64 x 48)
 HEADLINE_MODE = "spline"
 PRIORITY = 50  # SCHED_FIFO priority of the control thread, when permitted
 
@@ -48,8 +52,28 @@ def target_pose(t: float) -> np.ndarray:
     return pose
 
 
-def make_loop(mode: str, realtime: bool) -> ControlLoop:
-    driver = PlantDriver(VelocityPlant(pose=HOME), period_s=PERIOD_S, realtime=realtime)
+class CommandClockDriver(PlantDriver):
+    """The plant driver, noting the wall-clock time (s, ``perf_counter``) of every command it is sent."""
+
+    def __init__(self, capacity: int, **kwargs):
+        super().__init__(**kwargs)
+        self.command_times = np.zeros(capacity)
+
+    def command_twist(self, twist: np.ndarray, acceleration: float, dt: float) -> None:
+        if self.commands < len(self.command_times):
+            self.command_times[self.commands] = time.perf_counter()
+        super().command_twist(twist, acceleration, dt)
+
+    def longest_command_gap_s(self) -> float:
+        """Longest wall-clock time (s) between two successive commands."""
+        times = self.command_times[: min(self.commands, len(self.command_times))]
+        return float(np.diff(times).max()) if len(times) > 1 else 0.0
+
+
+def make_loop(mode: str, realtime: bool, capacity: int = 0) -> ControlLoop:
+    driver = CommandClockDriver(
+        capacity, plant=VelocityPlant(pose=HOME), period_s=PERIOD_S, realtime=realtime
+    )
     loop = ControlLoop(
         driver,
         make_reference(mode, period_s=ACTION_PERIOD_S, interpolation="linear"),
@@ -89,26 +113,37 @@ def time_ticks(mode: str, ticks: int) -> dict:
     }
 
 
-def real_time(duration_s: float, priority: int | None) -> dict:
-    """Run the control thread for duration_s s while the main thread sends 30 Hz actions."""
-    loop = make_loop(HEADLINE_MODE, realtime=True)
-    runner = RealTimeRunner(loop, history=int(duration_s / PERIOD_S) + 1000, priority=priority)
+def real_time(duration_s: float, priority: int | None, load: Loads | None = None) -> dict:
+    """Run the control thread for duration_s s while the main thread sends 30 Hz actions (and runs
+    ``load``'s main-thread work before each; its own threads run meanwhile)."""
+    history = int(duration_s / PERIOD_S) + 1000
+    loop = make_loop(HEADLINE_MODE, realtime=True, capacity=history)
+    runner = RealTimeRunner(loop, history=history, priority=priority)
+    if load is not None:
+        load.start()
     started = time.perf_counter()
     runner.start()
     start = time.perf_counter()
     next_action = start
-    while (now := time.perf_counter()) < start + duration_s:
-        t = loop.driver.now()
-        loop.update_reference(t, target_pose(t))
-        next_action += ACTION_PERIOD_S
-        time.sleep(max(0.0, next_action - time.perf_counter()))
-    runner.stop()
-    thread_s = time.perf_counter() - started
+    try:
+        while (now := time.perf_counter()) < start + duration_s:
+            if load is not None:
+                load.frame()
+            t = loop.driver.now()
+            loop.update_reference(t, target_pose(t))
+            next_action += ACTION_PERIOD_S
+            time.sleep(max(0.0, next_action - time.perf_counter()))
+    finally:
+        runner.stop()
+        thread_s = time.perf_counter() - started
+        load_counts = load.stop() if load is not None else {}
     runner.check()
     stats = runner.stats()
     stats["duration_s"] = now - start
     stats["thread_s"] = thread_s  # from start() to the end of stop(): no more periods than this
     stats["sched_fifo"] = runner.realtime_scheduling
+    stats["longest_command_gap_ms"] = loop.driver.longest_command_gap_s() * 1e3
+    stats["load"] = load_counts
     return stats
 
 
@@ -126,8 +161,63 @@ def print_table(rows: list[dict], rt: dict[str, dict], passed: dict) -> None:
         print(f"target {target}: {'pass' if ok else 'FAIL'}")
 
 
-def main(output: str, quick: bool = False) -> int:
-    """Run the benchmark, print its table and write the JSON report to ``output``."""
+def under_load(duration_s: float, priority: int | None, quick: bool) -> dict[str, dict]:
+    """The real-time loop for duration_s s under each load of :data:`CONDITIONS` ("idle" first)."""
+    camera_size = (64, 48) if quick else LOAD_CAMERA_SIZE
+    runs = {}
+    for name in CONDITIONS:
+        load = None if name == "idle" else Loads(name, camera_size, quick)
+        runs[name] = real_time(duration_s, priority, load)
+        print_condition(name, runs[name])
+    return runs
+
+
+def print_condition(name: str, stats: dict) -> None:
+    load = ", ".join(
+        f"{key} {value:.3g}" for part in stats["load"].values() for key, value in part.items() if value
+    )
+    print(
+        f"{name:>8}: {stats['ticks']} ticks, period error median {stats['period_error_median_ms']:.3f} ms, "
+        f"p99 {stats['period_error_p99_ms']:.3f} ms, max {stats['period_error_max_ms']:.2f} ms, "
+        f"{stats['late_ticks']} ticks > 1 period late, longest command gap {stats['longest_command_gap_ms']:.2f} ms"
+        + (f" ({load})" if load else "")
+    )
+
+
+def load_metrics(runs: dict[str, dict]) -> tuple[dict, dict]:
+    """Metrics and pass/fail of the --load runs: the worst loaded condition decides."""
+    loaded = [stats for name, stats in runs.items() if name != "idle"]
+    worst_p99 = max(stats["period_error_p99_ms"] for stats in loaded)
+    worst_gap_ms = max(stats["longest_command_gap_ms"] for stats in loaded)
+    metrics = {"load_period_error_p99_ms": worst_p99, "load_longest_command_gap_ms": worst_gap_ms}
+    for name, stats in runs.items():
+        for key in ("period_error_median_ms", "period_error_p99_ms", "period_error_max_ms", "late_ticks"):
+            metrics[f"{name}_{key}"] = stats[key]
+        metrics[f"{name}_longest_command_gap_ms"] = stats["longest_command_gap_ms"]
+    passed = {
+        "load_period_error_p99_ms_max": worst_p99 <= LOAD_TARGETS["load_period_error_p99_ms_max"],
+        "load_command_gap_periods_max": worst_gap_ms
+        <= LOAD_TARGETS["load_command_gap_periods_max"] * PERIOD_S * 1e3,
+    }
+    return metrics, passed
+
+
+def load_settings(quick: bool) -> dict:
+    import torch
+
+    return {
+        "conditions": list(CONDITIONS),
+        "policy": "ACT, random weights, CPU, pre-processor + predict_action_chunk back to back in its own thread"
+        + (" (quick: the smallest ACT)" if quick else " (ResNet-18, dim_model 512, chunk 100)"),
+        "cameras": "front + wrist from MuJoCo's renderer once per action period in the main thread",
+        "camera_size": [64, 48] if quick else list(LOAD_CAMERA_SIZE),
+        "torch_threads": torch.get_num_threads(),
+    }
+
+
+def main(output: str, quick: bool = False, load: bool = False) -> int:
+    """Run the benchmark, print its table and write the JSON report to ``output``; with ``load``,
+    also the real-time loop beside a policy and cameras (:mod:`lerobot_ff.benchmarks.control_load`)."""
     ticks = 2000 if quick else 20000
     realtime_s = 1.0 if quick else 10.0
     time_ticks(HEADLINE_MODE, 500)  # warm up
@@ -177,5 +267,16 @@ def main(output: str, quick: bool = False) -> int:
         "passed": passed,
     }
     print_table(rows, rt_stats, passed)
+    if load:
+        priority = PRIORITY if headline_scheduling == "fifo" else None
+        print(f"under load ({headline_scheduling} scheduling, {realtime_s:.0f} s each):")
+        report["load"] = under_load(realtime_s, priority, quick)
+        extra_metrics, extra_passed = load_metrics(report["load"])
+        metrics.update(extra_metrics)
+        passed.update(extra_passed)
+        report["targets"] = {**TARGETS, **LOAD_TARGETS}
+        report["settings"]["load"] = load_settings(quick)
+        for target, ok in extra_passed.items():
+            print(f"target {target}: {'pass' if ok else 'FAIL'}")
     write_report(report, output)
     return 0

@@ -343,7 +343,8 @@ class RealTimeRunner:
             ) from self.error
 
     def stats(self) -> dict[str, float]:
-        """Timing of the recorded ticks: period error (ms) and compute time (us) percentiles."""
+        """Timing of the recorded ticks: period error (ms) and compute time (us) percentiles, and
+        ``late_ticks``: ticks that started more than one period late (start-to-start > 2 periods)."""
         n = min(self.ticks, len(self._compute))
         periods = self._periods[: min(max(self.ticks - 1, 0), len(self._periods))]
         summary = {"ticks": self.ticks, "overruns": self.overruns}
@@ -356,6 +357,7 @@ class RealTimeRunner:
             summary["period_error_median_ms"] = float(np.median(error_ms))
             summary["period_error_p99_ms"] = float(np.percentile(error_ms, 99))
             summary["period_error_max_ms"] = float(error_ms.max())
+            summary["late_ticks"] = int(np.count_nonzero(periods > 2 * self.loop.dt))
         return summary
 
     def _set_priority(self) -> None:
