@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from lerobot_ff.benchmarks.control_load import CONDITIONS, Loads
+from lerobot_ff.benchmarks.control_load import ACTION_PERIOD_S, CONDITIONS, make_loads
 from lerobot_ff.benchmarks.report import machine_info, write_report
 from lerobot_ff.control import (
     AdmittanceController,
@@ -34,7 +34,6 @@ from lerobot_ff.control import (
 from lerobot_ff.trajectory.reference import MODES, make_reference
 
 PERIOD_S = 0.002
-ACTION_PERIOD_S = 1 / 30
 HOME = np.array([0.4, 0.1, 0.35, 0.0, 3.1, 0.2])
 TARGETS = {"tick_median_us_max": 50.0, "tick_p99_us_max": 250.0, "period_error_p99_ms_max": 0.5}
 # --load: under every load, p99 period error within 0.5 ms and no gap between commands over 2 periods
@@ -113,7 +112,7 @@ def time_ticks(mode: str, ticks: int) -> dict:
     }
 
 
-def real_time(duration_s: float, priority: int | None, load: Loads | None = None) -> dict:
+def real_time(duration_s: float, priority: int | None, load=None) -> dict:
     """Run the control thread for duration_s s while the main thread sends 30 Hz actions (and runs
     ``load``'s main-thread work before each; its own threads run meanwhile)."""
     history = int(duration_s / PERIOD_S) + 1000
@@ -166,7 +165,7 @@ def under_load(duration_s: float, priority: int | None, quick: bool) -> dict[str
     camera_size = (64, 48) if quick else LOAD_CAMERA_SIZE
     runs = {}
     for name in CONDITIONS:
-        load = None if name == "idle" else Loads(name, camera_size, quick)
+        load = make_loads(name, camera_size, quick)
         runs[name] = real_time(duration_s, priority, load)
         print_condition(name, runs[name])
     return runs
@@ -185,8 +184,9 @@ def print_condition(name: str, stats: dict) -> None:
 
 
 def load_metrics(runs: dict[str, dict]) -> tuple[dict, dict]:
-    """Metrics and pass/fail of the --load runs: the worst loaded condition decides."""
-    loaded = [stats for name, stats in runs.items() if name != "idle"]
+    """Metrics and pass/fail of the --load runs: the worst in-process condition decides (the other
+    process is the comparison, not a target)."""
+    loaded = [stats for name, stats in runs.items() if name in ("policy", "cameras", "both")]
     worst_p99 = max(stats["period_error_p99_ms"] for stats in loaded)
     worst_gap_ms = max(stats["longest_command_gap_ms"] for stats in loaded)
     metrics = {"load_period_error_p99_ms": worst_p99, "load_longest_command_gap_ms": worst_gap_ms}
@@ -210,6 +210,7 @@ def load_settings(quick: bool) -> dict:
         "policy": "ACT, random weights, CPU, pre-processor + predict_action_chunk back to back in its own thread"
         + (" (quick: the smallest ACT)" if quick else " (ResNet-18, dim_model 512, chunk 100)"),
         "cameras": "front + wrist from MuJoCo's renderer once per action period in the main thread",
+        "both_other_process": "policy + cameras in a spawned child process (its own GIL), for comparison",
         "camera_size": [64, 48] if quick else list(LOAD_CAMERA_SIZE),
         "torch_threads": torch.get_num_threads(),
     }

@@ -9,6 +9,9 @@
   MuJoCo backend) once per action period in the main thread, each image turned into the
   policy's float tensor as LeRobot's observation processing does.
 - ``both``: the two at once, the policy reading the latest images.
+- ``both_other_process``: the same two in a child process (its own interpreter and GIL), the
+  control thread's process only sending the actions: what the loop would see if the GIL were not
+  shared, on the same CPUs. The difference to ``both`` is the GIL's share.
 
 Every load runs in the process of the control thread and shares its GIL: that is what is measured.
 """
@@ -20,6 +23,7 @@ import time
 
 import numpy as np
 
+ACTION_PERIOD_S = 1 / 30  # s: the benchmark's actions, and the frame period of the camera load
 CAMERAS = ("front", "wrist")
 STATE_SIZE = 7  # x y z rx ry rz gripper
 # quick: the smallest ACT and images (the structure of the report, not its numbers)
@@ -190,4 +194,59 @@ class Loads:
         return {name: part.stop() for name, part in self.parts.items()}
 
 
-CONDITIONS = ("idle", "policy", "cameras", "both")
+def _child(name: str, camera_size: tuple[int, int], quick: bool, ready, go, stop, results) -> None:
+    """Child process of :class:`OtherProcessLoads`: the loads of ``name``, one frame per action period."""
+    loads = Loads(name, camera_size, quick)
+    ready.set()
+    go.wait()
+    loads.start()
+    next_frame = time.perf_counter()
+    while not stop.is_set():
+        loads.frame()
+        next_frame += ACTION_PERIOD_S
+        stop.wait(max(0.0, next_frame - time.perf_counter()))
+    results.put(loads.stop())
+
+
+class OtherProcessLoads:
+    """:class:`Loads` of ``name`` in a child process (spawned: a fresh interpreter with its own GIL)."""
+
+    def __init__(self, name: str, camera_size: tuple[int, int], quick: bool, timeout_s: float = 120.0):
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        self.ready, self.go, self._stop = context.Event(), context.Event(), context.Event()
+        self.results = context.Queue()
+        self.process = context.Process(
+            target=_child,
+            args=(name, camera_size, quick, self.ready, self.go, self._stop, self.results),
+            daemon=True,
+        )
+        self.process.start()
+        if not self.ready.wait(timeout_s):
+            self.process.kill()
+            raise RuntimeError(f"the load process did not get ready within {timeout_s:.0f} s")
+
+    def start(self) -> None:
+        self.go.set()
+
+    def frame(self) -> None:
+        """Nothing in this process."""
+
+    def stop(self) -> dict:
+        self._stop.set()
+        counts = self.results.get(timeout=120.0)
+        self.process.join(10.0)
+        return counts
+
+
+CONDITIONS = ("idle", "policy", "cameras", "both", "both_other_process")
+
+
+def make_loads(name: str, camera_size: tuple[int, int], quick: bool) -> Loads | OtherProcessLoads | None:
+    """The loads of condition ``name`` (None for "idle")."""
+    if name == "idle":
+        return None
+    if name.endswith("_other_process"):
+        return OtherProcessLoads(name.removesuffix("_other_process"), camera_size, quick)
+    return Loads(name, camera_size, quick)
