@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from lerobot_ff.cli import main
 
 METRICS = ("tick_median_us", "tick_p99_us", "period_error_p99_ms", "overruns", "scheduling")
@@ -34,3 +36,34 @@ def test_quick_control_benchmark_writes_metrics_targets_and_table(tmp_path, caps
     assert "normal" in report["realtime"] and {"cpu_count", "numpy"} <= set(report["machine"])
     table = capsys.readouterr().out
     assert "median us" in table and "period error" in table
+
+
+@pytest.mark.slow
+def test_quick_control_benchmark_under_load_reports_every_condition_beside_idle(tmp_path, capsys):
+    """--load: idle, the policy, the cameras, both, and both in another process, in one run; every
+    condition reports period error, late ticks and the longest command gap; each load really ran."""
+    output = tmp_path / "control.json"
+    assert main(["bench", "control", "--quick", "--load", "--output", str(output)]) == 0
+    report = json.loads(output.read_text())
+    runs = report["load"]
+    assert list(runs) == ["idle", "policy", "cameras", "both", "both_other_process"]
+    for stats in runs.values():
+        assert 300 < stats["ticks"] <= 501  # 1 s at 500 Hz
+        assert stats["longest_command_gap_ms"] >= 1.9  # at least one period between two commands
+        assert 0 <= stats["late_ticks"] < stats["ticks"]
+    assert runs["idle"]["load"] == {}
+    assert runs["policy"]["load"]["policy"]["inferences"] >= 1
+    assert runs["cameras"]["load"]["cameras"]["frames"] >= 2
+    assert set(runs["both"]["load"]) == set(runs["both_other_process"]["load"]) == {"policy", "cameras"}
+    metrics = report["metrics"]
+    assert metrics["load_longest_command_gap_ms"] == max(
+        runs[name]["longest_command_gap_ms"] for name in ("policy", "cameras", "both")
+    )
+    assert {"load_period_error_p99_ms_max", "load_command_gap_periods_max"} <= set(report["passed"])
+    assert "longest command gap" in capsys.readouterr().out
+
+
+def test_load_is_an_option_of_the_control_benchmark_only(tmp_path, capsys):
+    assert main(["bench", "sim", "--quick", "--load", "--output", str(tmp_path / "sim.json")]) == 2
+    assert "--load is an option of `bench control` only" in capsys.readouterr().out
+    assert not (tmp_path / "sim.json").exists()
