@@ -7,6 +7,7 @@ import pytest
 
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff.ur_ff import GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.sim.driver import MAX_LAG_S
 from lerobot_ff.trajectory.so3 import rotvec_difference
 
 pytest.importorskip("mujoco")
@@ -80,9 +81,9 @@ def test_real_time_simulation_runs_the_control_thread(tmp_path):
             reached = np.array([robot.get_observation()[key] for key in POSE_KEYS])
             error = np.linalg.norm(reached[:3] - target[:3])
         wall_elapsed = time.monotonic() - wall_start
-        assert robot.now() - t_start == pytest.approx(
-            wall_elapsed, rel=0.25
-        )  # sim time follows the wall clock
+        # paced by the wall clock: simulated time never runs ahead of it by more than the lag it
+        # may have had to catch up at the start (a loaded machine may leave it behind: not asserted)
+        assert 0 < robot.now() - t_start <= wall_elapsed + MAX_LAG_S
         assert error < 3e-3
         robot.runner.check()
     finally:

@@ -81,9 +81,11 @@ def test_activates_and_moves(server):
         assert server.commands[:2] == ["GET STA", "SET ACT 1"]
         assert {"SET GTO 1", "SET SPE 200", "SET FOR 80"} <= set(server.commands)
         assert server.vars["STA"] == 3
-        started = time.perf_counter()
-        gripper.move(0.5)  # 127.5 -> 128 counts
-        assert time.perf_counter() - started < 0.01  # non-blocking
+        with server.lock:  # the URCap answers nothing meanwhile: a blocking move would wait here
+            mover = threading.Thread(target=gripper.move, args=(0.5,))  # 127.5 -> 128 counts
+            mover.start()
+            mover.join(5.0)
+            assert not mover.is_alive()  # non-blocking: returned before the gripper answered
         wait_for(lambda: "SET POS 128" in server.commands)
         wait_for(lambda: gripper.position() == pytest.approx(128 / 255))
         gripper.move(7.0)  # clipped to 1 = 255

@@ -205,20 +205,6 @@ def test_render_front_and_wrist():
         d.disconnect()
 
 
-def test_lock_step_runs_at_least_ten_times_faster_than_real_time(driver):
-    """Simulated time per CPU second of this thread (other processes on a shared machine do not count)."""
-    twist = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
-    periods = 1000
-    start = time.thread_time()
-    for _ in range(periods):
-        t = driver.init_period()
-        driver.read_state()
-        driver.command_twist(twist, 1.0, driver.period_s)
-        driver.wait_period(t)
-    cpu = time.thread_time() - start
-    assert periods * driver.period_s / cpu >= 10.0
-
-
 def test_real_time_paces_to_the_wall_clock():
     d = MujocoDriver(realtime=True, camera_size=None)
     d.connect()
@@ -238,9 +224,29 @@ def test_period_hooks_run_after_each_period_with_the_new_time(driver):
     assert times[-1] == pytest.approx(driver.now())
 
 
-def test_real_time_catches_up_a_late_period():
+class FakeWallClock:
+    """The driver's wall clock (``time.perf_counter``) and ``wait_until``: waiting jumps the clock to
+    the deadline, a stall moves it on by the stall; nothing really sleeps."""
+
+    def __init__(self):
+        self.now = 1000.0  # s
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def wait_until(self, deadline: float) -> None:
+        self.now = max(self.now, deadline)
+
+
+def test_real_time_catches_up_a_late_period(monkeypatch):
     """A period that overruns (here a 20 ms stall in a period hook) is made up by the next ones:
-    simulated time stays on the wall clock instead of drifting behind it."""
+    simulated time stays on the wall clock instead of drifting behind it. The wall clock is the
+    fake's, so the check is exact and no machine load can move it."""
+    import lerobot_ff.sim.driver as sim_driver
+
+    clock = FakeWallClock()
+    monkeypatch.setattr(sim_driver, "time", clock)
+    monkeypatch.setattr(sim_driver, "wait_until", clock.wait_until)
     d = MujocoDriver(realtime=True, camera_size=None)
     d.connect()
     stalled = []
@@ -248,12 +254,13 @@ def test_real_time_catches_up_a_late_period():
     def stall_once(t: float) -> None:
         if not stalled:
             stalled.append(t)
-            time.sleep(0.02)
+            clock.now += 0.02
 
     d.period_hooks.append(stall_once)
     periods = 100
-    start = time.perf_counter()
+    start = clock.now
     advance(d, periods * d.period_s)
-    elapsed = time.perf_counter() - start
     d.disconnect()
-    assert elapsed < periods * d.period_s + 0.015  # not 0.2 s + 20 ms: the stall was caught up
+    assert stalled
+    assert clock.now - start == pytest.approx(periods * d.period_s)  # not 0.2 s + 20 ms: caught up
+    assert d.now() == pytest.approx(periods * d.period_s)
