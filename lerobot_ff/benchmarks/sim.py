@@ -4,12 +4,15 @@ What runs is the whole task as an experiment runs it: the ``ur_ff`` robot on the
 in lock-step (each ``send_action`` advances one action period of 500 Hz control ticks: reference,
 admittance law, safety layer, differential IK, physics), driven by the ``ff_scripted`` operator
 at 30 Hz in finite-difference mode, trial after trial (the scene is reset after each success).
-Once with cameras off, once with the front and wrist cameras rendered at 30 frames per second
-of simulated time (``get_observation``, 640 x 480). The real-time factor is simulated time over
-wall-clock time; the ``_cpu`` variants divide by this process's CPU time instead (all its
-threads, the software renderer's included), which other processes on a shared machine do not
-inflate. A driver-only run (robot holding still) gives the
-physics' share of a control period.
+Once with cameras off, then with the front and wrist cameras rendered at 30 frames per second
+of simulated time (``get_observation``) at 640 x 480 and at 320 x 240. The real-time factor is
+simulated time over wall-clock time; the ``_cpu`` variants divide by this process's CPU time
+instead (all its threads, the software renderer's included), which other processes on a shared
+machine do not inflate. A driver-only run (``MujocoDriver`` alone: read the state, command a
+twist, step the physics, as the control loop calls it) is the baseline: its real-time factor per
+CPU second of its thread (target >= 10x), the lock-step stack's cost over it per control period
+(``lockstep_over_driver``), and the cameras' render time per frame period against the physics of
+one frame period (``render_over_physics``).
 """
 
 from __future__ import annotations
@@ -19,15 +22,15 @@ import time
 from lerobot_ff.benchmarks.report import machine_info, write_report
 
 ACTION_FPS = 30.0
-CAMERA_SIZE = (640, 480)  # px, width x height
-TARGETS = {"realtime_factor_nocam_min": 10.0}
+CAMERA_SIZES = {"cam": (640, 480), "cam320": (320, 240)}  # px, width x height
+TARGETS = {"realtime_factor_nocam_min": 10.0, "driver_realtime_factor_cpu_min": 10.0}
 
 
-def make_devices(cameras: bool, seed: int):
+def make_devices(camera_size: tuple[int, int] | None, seed: int):
     from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
     from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig
 
-    sim_cameras = {"front": CAMERA_SIZE, "wrist": CAMERA_SIZE} if cameras else {}
+    sim_cameras = {"front": camera_size, "wrist": camera_size} if camera_size else {}
     robot = UrFf(
         UrFfConfig(
             backend="mujoco",
@@ -46,9 +49,10 @@ def make_devices(cameras: bool, seed: int):
     return robot, teleop
 
 
-def run_task(sim_seconds: float, cameras: bool, seed: int = 0) -> dict:
+def run_task(sim_seconds: float, camera_size: tuple[int, int] | None, seed: int = 0) -> dict:
     """Operate the task for ``sim_seconds`` of simulated time; wall and CPU time of the whole loop."""
-    robot, teleop = make_devices(cameras, seed)
+    cameras = camera_size is not None
+    robot, teleop = make_devices(camera_size, seed)
     driver = robot.driver
     successes = 0
     render_s = 0.0
@@ -72,7 +76,7 @@ def run_task(sim_seconds: float, cameras: bool, seed: int = 0) -> dict:
     frames = actions * (2 if cameras else 0)
     return {
         "cameras": ["front", "wrist"] if cameras else [],
-        "camera_size": list(CAMERA_SIZE) if cameras else None,
+        "camera_size": list(camera_size) if cameras else None,
         "sim_s": simulated,
         "wall_s": wall,
         "cpu_s": cpu,
@@ -87,17 +91,30 @@ def run_task(sim_seconds: float, cameras: bool, seed: int = 0) -> dict:
 
 
 def physics_only(periods: int) -> dict:
-    """us per control period of the driver alone (IK servo + physics + task monitor), robot at rest."""
+    """us per control period of the driver alone (state read, speedL by IK servo, physics, task
+    monitor) moving at 5 cm/s; wall-clock and this thread's CPU time."""
+    import numpy as np
+
     from lerobot_ff.sim.driver import MujocoDriver
 
     driver = MujocoDriver(camera_size=None)
     driver.connect()
-    start = time.perf_counter()
+    twist = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, rad/s
+    start, start_cpu = time.perf_counter(), time.thread_time()
     for _ in range(periods):
-        driver.wait_period(driver.init_period())
-    wall = time.perf_counter() - start
+        period_start = driver.init_period()
+        driver.read_state()
+        driver.command_twist(twist, 1.0, driver.period_s)
+        driver.wait_period(period_start)
+    wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
     driver.disconnect()
-    return {"periods": periods, "us_per_period": wall / periods * 1e6, "substeps": driver.substeps}
+    return {
+        "periods": periods,
+        "us_per_period": wall / periods * 1e6,
+        "cpu_us_per_period": cpu / periods * 1e6,
+        "realtime_factor_cpu": periods * driver.period_s / cpu,
+        "substeps": driver.substeps,
+    }
 
 
 def print_table(runs: dict[str, dict], physics: dict, passed: dict) -> None:
@@ -111,7 +128,10 @@ def print_table(runs: dict[str, dict], physics: dict, passed: dict) -> None:
             f"{run['realtime_factor_cpu']:>8.1f} {run['wall_us_per_control_period']:>10.1f} "
             f"{'-' if per_frame is None else f'{per_frame:.1f}':>9} {run['trials_succeeded']:>7}"
         )
-    print(f"driver alone (servo + physics + monitor): {physics['us_per_period']:.1f} us per 2 ms period")
+    print(
+        f"driver alone (state + servo + physics + monitor): {physics['us_per_period']:.1f} us per 2 ms period "
+        f"(real-time factor per CPU second {physics['realtime_factor_cpu']:.1f})"
+    )
     for target, ok in passed.items():
         print(f"target {target}: {'pass' if ok else 'FAIL'}")
 
@@ -120,19 +140,31 @@ def main(output: str, quick: bool = False) -> int:
     """Run the benchmark, print its table and write the JSON report to ``output``."""
     nocam_s, cam_s, physics_periods = (2.0, 1.0, 1000) if quick else (60.0, 20.0, 20000)
     physics = physics_only(physics_periods)
-    runs = {"nocam": run_task(nocam_s, cameras=False), "cam": run_task(cam_s, cameras=True)}
+    runs = {"nocam": run_task(nocam_s, camera_size=None)}
+    for name, size in CAMERA_SIZES.items():
+        runs[name] = run_task(cam_s, camera_size=size)
+    driver_us = physics["us_per_period"]
+    periods_per_frame = 1.0 / (ACTION_FPS * 0.002)
     metrics = {
         "realtime_factor_nocam": runs["nocam"]["realtime_factor"],
-        "realtime_factor_cam": runs["cam"]["realtime_factor"],
         "realtime_factor_nocam_cpu": runs["nocam"]["realtime_factor_cpu"],
-        "realtime_factor_cam_cpu": runs["cam"]["realtime_factor_cpu"],
         "wall_us_per_control_period_nocam": runs["nocam"]["wall_us_per_control_period"],
-        "driver_us_per_control_period": physics["us_per_period"],
-        "observation_ms_per_frame": runs["cam"]["observation_ms_per_frame"],
+        "driver_us_per_control_period": driver_us,
+        "driver_realtime_factor_cpu": physics["realtime_factor_cpu"],
+        "lockstep_over_driver": runs["nocam"]["wall_us_per_control_period"] / driver_us,
         "trials_succeeded_nocam": runs["nocam"]["trials_succeeded"],
     }
+    for name in CAMERA_SIZES:
+        per_frame_ms = runs[name]["observation_ms_per_frame"]
+        metrics[f"realtime_factor_{name}"] = runs[name]["realtime_factor"]
+        metrics[f"realtime_factor_{name}_cpu"] = runs[name]["realtime_factor_cpu"]
+        metrics[f"observation_ms_per_frame_{name}"] = per_frame_ms
+        # two cameras' renders per frame period against the driver's physics of that frame period
+        metrics[f"render_over_physics_{name}"] = 2 * per_frame_ms * 1e3 / (driver_us * periods_per_frame)
     passed = {
-        "realtime_factor_nocam_min": metrics["realtime_factor_nocam"] >= TARGETS["realtime_factor_nocam_min"]
+        "realtime_factor_nocam_min": metrics["realtime_factor_nocam"] >= TARGETS["realtime_factor_nocam_min"],
+        "driver_realtime_factor_cpu_min": metrics["driver_realtime_factor_cpu"]
+        >= TARGETS["driver_realtime_factor_cpu_min"],
     }
     report = {
         "benchmark": "sim",
@@ -141,7 +173,7 @@ def main(output: str, quick: bool = False) -> int:
             "control_period_s": 0.002,
             "action_fps": ACTION_FPS,
             "camera_fps": ACTION_FPS,
-            "camera_size": list(CAMERA_SIZE),
+            "camera_sizes": {name: list(size) for name, size in CAMERA_SIZES.items()},
             "reference_mode": "finite_difference",
             "operator": "ff_scripted at 30 Hz",
             "stiffness_translation_n_per_m": 500.0,
@@ -156,5 +188,12 @@ def main(output: str, quick: bool = False) -> int:
         "passed": passed,
     }
     print_table(runs, physics, passed)
+    print(
+        f"lock-step stack over the driver alone: {metrics['lockstep_over_driver']:.2f}x per control period; "
+        + ", ".join(
+            f"{name} renders over physics {metrics[f'render_over_physics_{name}']:.2f}x"
+            for name in CAMERA_SIZES
+        )
+    )
     write_report(report, output)
     return 0

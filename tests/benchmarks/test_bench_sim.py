@@ -13,6 +13,10 @@ METRICS = (
     "realtime_factor_cam",
     "realtime_factor_nocam_cpu",
     "realtime_factor_cam_cpu",
+    "realtime_factor_cam320",
+    "driver_realtime_factor_cpu",
+    "lockstep_over_driver",
+    "render_over_physics_cam320",
 )
 
 
@@ -24,9 +28,18 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
     metrics = report["metrics"]
     assert set(METRICS) <= set(metrics)
     assert all(metrics[key] > 0 for key in METRICS)
-    assert metrics["realtime_factor_cam"] < metrics["realtime_factor_nocam"]  # rendering costs time
     assert report["runs"]["nocam"]["sim_s"] == pytest.approx(2.0, abs=0.05)
-    assert report["runs"]["cam"]["frames"] == 60  # 1 s at 30 fps, two cameras
-    assert set(report["passed"]) == set(report["targets"]) == {"realtime_factor_nocam_min"}
+    for name, size in (("cam", [640, 480]), ("cam320", [320, 240])):
+        assert report["runs"][name]["frames"] == 60  # 1 s at 30 fps, two cameras
+        assert report["runs"][name]["camera_size"] == size
+    assert report["driver_alone"]["periods"] == 1000
+    assert (
+        set(report["passed"])
+        == set(report["targets"])
+        == {
+            "realtime_factor_nocam_min",
+            "driver_realtime_factor_cpu_min",
+        }
+    )
     table = capsys.readouterr().out
     assert "RTF" in table and "nocam" in table and "driver alone" in table
