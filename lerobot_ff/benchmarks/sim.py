@@ -55,14 +55,15 @@ def run_task(sim_seconds: float, camera_size: tuple[int, int] | None, seed: int 
     robot, teleop = make_devices(camera_size, seed)
     driver = robot.driver
     successes = 0
-    render_s = 0.0
+    render_s = render_cpu_s = 0.0
     actions = round(sim_seconds * ACTION_FPS)
     try:
         start_sim, start_wall, start_cpu = driver.now(), time.perf_counter(), time.process_time()
         for _ in range(actions):
-            before = time.perf_counter()
+            before, before_cpu = time.perf_counter(), time.process_time()
             robot.get_observation()  # renders the cameras, if any
             render_s += time.perf_counter() - before
+            render_cpu_s += time.process_time() - before_cpu
             robot.send_action(teleop.get_action())
             if driver.task_state()["success"]:
                 successes += 1
@@ -86,6 +87,7 @@ def run_task(sim_seconds: float, camera_size: tuple[int, int] | None, seed: int 
         "wall_us_per_control_period": wall / (simulated / driver.period_s) * 1e6,
         "frames": frames,
         "observation_ms_per_frame": render_s / frames * 1e3 if frames else None,
+        "observation_cpu_ms_per_frame": render_cpu_s / frames * 1e3 if frames else None,  # all threads
         "trials_succeeded": successes,
     }
 
@@ -152,6 +154,10 @@ def main(output: str, quick: bool = False) -> int:
         "driver_us_per_control_period": driver_us,
         "driver_realtime_factor_cpu": physics["realtime_factor_cpu"],
         "lockstep_over_driver": runs["nocam"]["wall_us_per_control_period"] / driver_us,
+        # the same ratio in CPU time (this process's over the driver thread's): what load elsewhere does not move
+        "lockstep_over_driver_cpu": runs["nocam"]["cpu_s"]
+        / runs["nocam"]["control_periods"]
+        / (physics["cpu_us_per_period"] * 1e-6),
         "trials_succeeded_nocam": runs["nocam"]["trials_succeeded"],
     }
     for name in CAMERA_SIZES:
@@ -161,6 +167,10 @@ def main(output: str, quick: bool = False) -> int:
         metrics[f"observation_ms_per_frame_{name}"] = per_frame_ms
         # two cameras' renders per frame period against the driver's physics of that frame period
         metrics[f"render_over_physics_{name}"] = 2 * per_frame_ms * 1e3 / (driver_us * periods_per_frame)
+        render_cpu_ms = runs[name]["observation_cpu_ms_per_frame"]
+        metrics[f"render_over_physics_{name}_cpu"] = (
+            2 * render_cpu_ms * 1e3 / (physics["cpu_us_per_period"] * periods_per_frame)
+        )
     passed = {
         "realtime_factor_nocam_min": metrics["realtime_factor_nocam"] >= TARGETS["realtime_factor_nocam_min"],
         "driver_realtime_factor_cpu_min": metrics["driver_realtime_factor_cpu"]

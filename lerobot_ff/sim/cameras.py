@@ -1,6 +1,9 @@
 """Camera images of the simulated scene: MuJoCo offscreen renderers, one per image size.
 
-Shadows and reflections are off: with software EGL they cost most of a frame. Rendering holds the
+Shadows and reflections are off: with software EGL they cost most of a frame. Round geoms are
+tessellated coarsely (:data:`TESSELLATION`: 12 slices, 6 stacks, one quad per face instead of
+MuJoCo's 28 / 16 / 4): a frame of this scene then costs half the CPU time (320 x 240: 1.4 instead
+of 2.8 ms under software EGL) and the cube, the hole and the arm stay as readable. Rendering holds the
 driver's lock only while it copies the scene (``update_scene``); the GL work runs outside it, so
 the control thread keeps stepping the physics meanwhile. Each renderer belongs to the GL context
 of the thread that first rendered at its size: render from one thread.
@@ -15,6 +18,12 @@ import numpy as np
 from lerobot_ff.control.driver import DriverError
 from lerobot_ff.sim.headless import mujoco
 from lerobot_ff.sim.scene import CAMERAS
+
+TESSELLATION = {
+    "numslices": 12,
+    "numstacks": 6,
+    "numquads": 1,
+}  # model.vis.quality, set before the first renderer
 
 
 class SceneCameras:
@@ -53,6 +62,8 @@ class SceneCameras:
         if (width, height) not in self._renderers:
             vis = self.model.vis.global_
             vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
+            for name, value in TESSELLATION.items():
+                setattr(self.model.vis.quality, name, value)
             renderer = mujoco.Renderer(self.model, height=height, width=width)
             for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
                 renderer.scene.flags[flag] = False

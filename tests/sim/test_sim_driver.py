@@ -205,6 +205,24 @@ def test_render_front_and_wrist():
         d.disconnect()
 
 
+def test_the_coarse_tessellation_keeps_the_cube_readable_in_both_cameras():
+    """Cheap rendering (TESSELLATION) must not cost the task's content: the red cube is seen by the
+    front and the wrist camera at 320 x 240, and the renderer really uses the coarse settings."""
+    from lerobot_ff.sim.cameras import TESSELLATION
+
+    d = MujocoDriver(camera_size=(320, 240))
+    d.connect()
+    try:
+        for camera, least_pixels in (("front", 10), ("wrist", 100)):
+            image = d.render(camera).astype(int)
+            red = (image[..., 0] > 120) & (image[..., 1] < 60) & (image[..., 2] < 60)
+            assert red.sum() >= least_pixels, f"{camera}: {red.sum()} cube pixels"
+        quality = d.model.vis.quality
+        assert {name: getattr(quality, name) for name in TESSELLATION} == TESSELLATION
+    finally:
+        d.disconnect()
+
+
 def test_real_time_paces_to_the_wall_clock():
     d = MujocoDriver(realtime=True, camera_size=None)
     d.connect()
