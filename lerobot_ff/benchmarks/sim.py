@@ -199,9 +199,11 @@ def main(output: str, quick: bool = False) -> int:
     }
     print_table(runs, physics, passed)
     print(
-        f"lock-step stack over the driver alone: {metrics['lockstep_over_driver']:.2f}x per control period; "
+        f"lock-step stack over the driver alone: {metrics['lockstep_over_driver']:.2f}x per control period "
+        f"(CPU time {metrics['lockstep_over_driver_cpu']:.2f}x); "
         + ", ".join(
-            f"{name} renders over physics {metrics[f'render_over_physics_{name}']:.2f}x"
+            f"{name} renders over physics {metrics[f'render_over_physics_{name}']:.2f}x "
+            f"(CPU time {metrics[f'render_over_physics_{name}_cpu']:.2f}x)"
             for name in CAMERA_SIZES
         )
     )

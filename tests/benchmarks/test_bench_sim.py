@@ -42,4 +42,4 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
         }
     )
     table = capsys.readouterr().out
-    assert "RTF" in table and "nocam" in table and "driver alone" in table
+    assert "RTF" in table and "nocam" in table and "driver alone" in table and "renders over physics" in table
