@@ -9,7 +9,8 @@ of simulated time (``get_observation``) at 640 x 480 and at 320 x 240. The real-
 simulated time over wall-clock time; the ``_cpu`` variants divide by this process's CPU time
 instead (all its threads, the software renderer's included), which other processes on a shared
 machine do not inflate. A driver-only run (``MujocoDriver`` alone: read the state, command a
-twist, step the physics, as the control loop calls it) is the baseline: its real-time factor per
+5 cm/s twist, step the physics, as the control loop calls it; also at rest, no command, how the
+ratio was first measured) is the baseline: its real-time factor per
 CPU second of its thread (target >= 10x), the lock-step stack's cost over it per control period
 (``lockstep_over_driver``), and the cameras' render time per frame period against the physics of
 one frame period (``render_over_physics``).
@@ -92,26 +93,28 @@ def run_task(sim_seconds: float, camera_size: tuple[int, int] | None, seed: int 
     }
 
 
-def physics_only(periods: int) -> dict:
+def physics_only(periods: int, speed_m_s: float = 0.05) -> dict:
     """us per control period of the driver alone (state read, speedL by IK servo, physics, task
-    monitor) moving at 5 cm/s; wall-clock and this thread's CPU time."""
+    monitor) moving at ``speed_m_s`` (0: at rest, no command); wall-clock and this thread's CPU time."""
     import numpy as np
 
     from lerobot_ff.sim.driver import MujocoDriver
 
     driver = MujocoDriver(camera_size=None)
     driver.connect()
-    twist = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, rad/s
+    twist = np.array([speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, rad/s
     start, start_cpu = time.perf_counter(), time.thread_time()
     for _ in range(periods):
         period_start = driver.init_period()
-        driver.read_state()
-        driver.command_twist(twist, 1.0, driver.period_s)
+        if speed_m_s:
+            driver.read_state()
+            driver.command_twist(twist, 1.0, driver.period_s)
         driver.wait_period(period_start)
     wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
     driver.disconnect()
     return {
         "periods": periods,
+        "speed_m_s": speed_m_s,
         "us_per_period": wall / periods * 1e6,
         "cpu_us_per_period": cpu / periods * 1e6,
         "realtime_factor_cpu": periods * driver.period_s / cpu,
@@ -142,6 +145,7 @@ def main(output: str, quick: bool = False) -> int:
     """Run the benchmark, print its table and write the JSON report to ``output``."""
     nocam_s, cam_s, physics_periods = (2.0, 1.0, 1000) if quick else (60.0, 20.0, 20000)
     physics = physics_only(physics_periods)
+    at_rest = physics_only(physics_periods, speed_m_s=0.0)  # how issue 10 measured the driver before
     runs = {"nocam": run_task(nocam_s, camera_size=None)}
     for name, size in CAMERA_SIZES.items():
         runs[name] = run_task(cam_s, camera_size=size)
@@ -154,6 +158,9 @@ def main(output: str, quick: bool = False) -> int:
         "driver_us_per_control_period": driver_us,
         "driver_realtime_factor_cpu": physics["realtime_factor_cpu"],
         "lockstep_over_driver": runs["nocam"]["wall_us_per_control_period"] / driver_us,
+        "driver_at_rest_us_per_control_period": at_rest["us_per_period"],
+        "lockstep_over_driver_at_rest": runs["nocam"]["wall_us_per_control_period"]
+        / at_rest["us_per_period"],
         # the same ratio in CPU time (this process's over the driver thread's): what load elsewhere does not move
         "lockstep_over_driver_cpu": runs["nocam"]["cpu_s"]
         / runs["nocam"]["control_periods"]
@@ -193,6 +200,7 @@ def main(output: str, quick: bool = False) -> int:
         "machine": machine_info(),
         "runs": runs,
         "driver_alone": physics,
+        "driver_at_rest": at_rest,
         "metrics": metrics,
         "targets": TARGETS,
         "passed": passed,
