@@ -39,6 +39,14 @@ TELEMETRY_VECTOR_FIELDS: tuple[str, ...] = ("x_d", "xd_d", "xdd_d", "x", "xd", "
 """The ``(N, 6)`` arrays of a log: reference pose, twist, acceleration; measured pose, twist; wrench;
 commanded twist. Beside them: ``t`` (N,) s, ``limit_flags`` (N,) int, ``gripper_d`` (N,)."""
 
+FRAME_ACTION_KEY = "action"
+FRAME_STATE_KEY = "observation.state"
+TELEMETRY_FRAME_FIELDS: tuple[str, ...] = ("frame_t", "frame_action", "frame_state")
+"""What identifies the episode a dataset-delimited log belongs to, one row per frame the dataset
+took: ``frame_t`` (F,) s since the first frame, the driver time of the frame's observation;
+``frame_action`` (F, D) float32, the frame's ``action`` as the dataset stores it; ``frame_state``
+(F, S) float32, its ``observation.state`` (absent if a frame had none). A script's episode has none."""
+
 
 def telemetry_file_name(episode_index: int) -> str:
     """``episode_XXXXXX.npz``: the log of one episode."""

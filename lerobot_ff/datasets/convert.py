@@ -2,8 +2,12 @@
 
 Every episode's pose is fitted over its whole length with the streaming cubic B-spline (knots on
 the frame grid, labels with lookahead 2, see :mod:`lerobot_ff.datasets.episode_fit`), on the
-control-rate reference log ``meta/ff_telemetry/episode_XXXXXX.npz`` when the dataset has one,
-otherwise on the frame-rate actions with a small second-difference penalty. Observations, videos
+control-rate reference log of that episode (``meta/ff_telemetry/episode_XXXXXX.npz``, or one found
+in ``--telemetry-from`` folders: :mod:`lerobot_ff.datasets.log_match`) when there is one, otherwise
+on the frame-rate actions with a small second-difference penalty. A log is used only once it is
+shown to be the episode's; a log that is not, or a missing log of a ``ur_ff`` recording, is an
+error unless ``--telemetry-mismatch=actions`` (then that episode is fitted on its actions and the
+provenance says why). Observations, videos
 and images are copied without re-encoding; only the action column and its statistics change, and
 the provenance goes to ``meta/lerobot_ff.json`` (:func:`read_provenance`).
 Everything is validated before anything is written; the source is never modified.
@@ -18,6 +22,7 @@ from pathlib import Path
 from lerobot_ff.datasets.episode_fit import DEFAULT_SMOOTHING, LOOKAHEAD, MIN_FRAMES, TELEMETRY_SMOOTHING
 
 ACTION_SPACE = "bspline"
+TELEMETRY_MISMATCH_CHOICES = ("error", "actions")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,6 +41,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="second-difference penalty (> 0) for episodes fitted on frame-rate actions "
         f"(default {DEFAULT_SMOOTHING}); fits on the control-rate log use {TELEMETRY_SMOOTHING:g}",
     )
+    parser.add_argument(
+        "--telemetry-from",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FOLDER",
+        help="a dataset (its meta/ff_telemetry) or a folder of telemetry logs to find the episodes' logs "
+        "in, e.g. the dataset an lerobot-edit-dataset delete/split/merge started from (repeatable)",
+    )
+    parser.add_argument(
+        "--telemetry-mismatch",
+        choices=TELEMETRY_MISMATCH_CHOICES,
+        default="error",
+        help="an episode whose log is missing (ur_ff recordings) or belongs to another episode: 'error' "
+        "(default) refuses the conversion, 'actions' fits that episode on its frame-rate actions and "
+        "records why in the provenance",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
 
 
@@ -50,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
             output_repo_id=args.output_repo_id,
             smoothing=args.smoothing,
             overwrite=args.overwrite,
+            telemetry_from=args.telemetry_from,
+            telemetry_mismatch=args.telemetry_mismatch,
         )
     except DatasetConversionError as error:
         print(f"lerobot-ff convert: {error}")
@@ -81,6 +105,8 @@ def convert_dataset(
     output_repo_id: str | None = None,
     smoothing: float = DEFAULT_SMOOTHING,
     overwrite: bool = False,
+    telemetry_from: list[str | Path] = (),
+    telemetry_mismatch: str = "error",
 ) -> dict:
     """Convert the dataset ``repo_id`` at ``root`` into the spline action space at ``output_root``.
 
@@ -92,16 +118,18 @@ def convert_dataset(
             unnamed action feature, NaN/inf actions (episode and frame), episodes shorter than
             the spline needs, non-uniform timestamps, a corrupt or inconsistent file (info.json,
             data or meta/episodes parquet, stats.json, a telemetry .npz), an output that exists
-            (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0.
+            (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0; and
+            (unless ``telemetry_mismatch="actions"``) an episode whose log is another episode's,
+            or a ``ur_ff`` recording's episode without a log (``telemetry_from`` is searched too).
     """
     from lerobot.utils.constants import HF_LEROBOT_HOME
     from tqdm import tqdm
 
-    from lerobot_ff.contracts import POSE_KEYS, telemetry_path
+    from lerobot_ff.contracts import POSE_KEYS
     from lerobot_ff.datasets.episode_fit import fit_episode
     from lerobot_ff.datasets.errors import DatasetConversionError
+    from lerobot_ff.datasets.log_match import EpisodeLogs
     from lerobot_ff.datasets.source import load_source
-    from lerobot_ff.datasets.telemetry import load_reference_log
     from lerobot_ff.datasets.writer import write_converted
 
     root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id
@@ -117,22 +145,34 @@ def convert_dataset(
             "unpenalised fit on frame-rate actions is an unstable recursion, and an infinite penalty "
             "leaves no fit"
         )
+    if telemetry_mismatch not in TELEMETRY_MISMATCH_CHOICES:
+        raise DatasetConversionError(
+            f"telemetry_mismatch must be one of {TELEMETRY_MISMATCH_CHOICES}, got {telemetry_mismatch!r}"
+        )
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)
     h = 1.0 / source.fps
+    logs = EpisodeLogs(source, [Path(folder) for folder in telemetry_from])
 
-    fits, problems = {}, []
+    fits, found, problems = {}, {}, []
     for episode in tqdm(source.episodes, desc="Fitting splines", unit="episode"):
-        log_path = telemetry_path(root, episode.index)
         try:
-            log = None
-            if log_path.exists():
-                log = load_reference_log(log_path, duration_s=(episode.num_frames - 1) * h, tolerance_s=h / 2)
+            found[episode.index] = logs.find(episode)
+            if found[episode.index].refused and telemetry_mismatch == "error":
+                problems.append(f"episode {episode.index}: {found[episode.index].refused}")
+                continue
             fits[episode.index] = fit_episode(
-                episode.actions, source.action_names, source.fps, smoothing, log
+                episode.actions, source.action_names, source.fps, smoothing, found[episode.index].log
             )
         except ValueError as error:  # DatasetConversionError included
             problems.append(f"episode {episode.index}: {error}")
+    if problems and any(match.refused for match in found.values()):
+        problems.append(
+            "a log is used only for the episode it was recorded with: after lerobot-edit-dataset "
+            "(delete_episodes, split, merge) pass --telemetry-from <the dataset(s) it started from, or "
+            "<root>_old after an in-place edit>; or --telemetry-mismatch=actions to fit those episodes "
+            "on their frame-rate actions"
+        )
     if problems:
         raise DatasetConversionError(f"cannot convert the dataset at {root}:\n  " + "\n  ".join(problems))
 
@@ -155,6 +195,7 @@ def convert_dataset(
                 "rms": fit.rms.tolist(),
                 "max_abs": fit.max_abs.tolist(),
                 "start_pose": fit.start_pose.tolist(),
+                **found[index].provenance(),
             }
             for index, fit in fits.items()
         },

@@ -22,6 +22,7 @@ INFO_PATH = "meta/info.json"
 STATS_PATH = "meta/stats.json"
 EPISODES_DIR = "meta/episodes"
 DATA_COLUMNS = ("episode_index", "frame_index", "timestamp", "action")
+STATE_COLUMN = "observation.state"
 TIMESTAMP_TOLERANCE_S = 1e-4
 """Largest deviation of a frame timestamp from the uniform grid ``k / fps`` (LeRobot's default)."""
 MAX_REPORTED_PROBLEMS = 20
@@ -34,10 +35,13 @@ class SourceEpisode:
     Attributes:
         index: episode index.
         actions: ``(N, D)`` action vectors, columns named by the dataset's action ``names``.
+        states: ``(N, S)`` ``observation.state`` vectors, or None if the dataset has none (they
+            identify the episode's telemetry log).
     """
 
     index: int
     actions: np.ndarray
+    states: np.ndarray | None = None
 
     @property
     def num_frames(self) -> int:
@@ -163,6 +167,19 @@ def _episode_problems(
     return problems
 
 
+def _vector_column(table: pa.Table, name: str, path: Path, declared_width: int | None) -> np.ndarray:
+    """The fixed-size list column ``name`` as a ``(rows, width)`` float64 array."""
+    column = table.column(name).combine_chunks()
+    values = column.flatten().to_numpy().astype(np.float64)
+    width = len(values) // max(len(column), 1)
+    if (declared_width is not None and width != declared_width) or width * len(column) != len(values):
+        raise DatasetConversionError(
+            f"{path}: the {name} column has {width} entries per frame; {INFO_PATH} declares "
+            f"shape ({declared_width},)"
+        )
+    return values.reshape(len(column), width)
+
+
 def load_source(root: Path, min_frames: int) -> SourceDataset:
     """Read the actions of every episode at ``root`` and validate them.
 
@@ -188,15 +205,11 @@ def load_source(root: Path, min_frames: int) -> SourceDataset:
         episode_index = table.column("episode_index").to_numpy()
         frame_index = table.column("frame_index").to_numpy()
         timestamps = table.column("timestamp").to_numpy().astype(np.float64)
-        action_column = table.column("action").combine_chunks()
-        values = action_column.flatten().to_numpy().astype(np.float64)
-        width = len(values) // max(len(action_column), 1)
-        if width != declared_width or width * len(action_column) != len(values):
-            raise DatasetConversionError(
-                f"{root / relative}: the action column has {width} entries per frame; {INFO_PATH} declares "
-                f"shape ({declared_width},)"
-            )
-        actions = values.reshape(len(action_column), width)
+        actions = _vector_column(table, "action", root / relative, declared_width)
+        states = None
+        if STATE_COLUMN in pq.read_schema(root / relative).names:
+            state_table = read_parquet(root / relative, (STATE_COLUMN,))
+            states = _vector_column(state_table, STATE_COLUMN, root / relative, None)
         starts = np.flatnonzero(np.diff(episode_index, prepend=-1))
         for start, stop in zip(starts, np.append(starts[1:], len(episode_index)), strict=True):
             index = int(episode_index[start])
@@ -207,7 +220,13 @@ def load_source(root: Path, min_frames: int) -> SourceDataset:
                 problems.append(
                     f"episode {index}: {stop - start} frames, the spline fit needs at least {min_frames}"
                 )
-            episodes.append(SourceEpisode(index=index, actions=actions[start:stop]))
+            episodes.append(
+                SourceEpisode(
+                    index=index,
+                    actions=actions[start:stop],
+                    states=None if states is None else states[start:stop],
+                )
+            )
 
     indices = [episode.index for episode in episodes]
     if len(set(indices)) != len(indices):

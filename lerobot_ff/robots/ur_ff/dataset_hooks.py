@@ -10,7 +10,7 @@ through untouched) and then notify the episode telemetry (``robot.episodes``, a
 :class:`DatasetListener`) of every robot connected in this process
 (:func:`lerobot_ff.rendezvous.robots`):
 
-    frame_added(dataset)             after a frame was added to the episode buffer
+    frame_added(dataset, frame)      after ``frame`` (the dict add_frame took) joined the episode buffer
     episode_saved(dataset, index)    after the buffered episode was saved as episode ``index``
     episode_cleared(dataset)         after the buffered episode was discarded (re-record)
 
@@ -50,7 +50,7 @@ _lock = threading.Lock()  # guards the installation
 class DatasetListener(Protocol):
     """What a robot's ``episodes`` implements to hear of a dataset's episodes."""
 
-    def frame_added(self, dataset) -> None: ...
+    def frame_added(self, dataset, frame: dict) -> None: ...
 
     def episode_saved(self, dataset, index: int) -> None: ...
 
@@ -118,9 +118,9 @@ def _notify(event: str, dataset, *arguments) -> None:
 
 
 def _wrap_add_frame(add_frame):
-    def wrapper(self, *args, **kwargs):
-        result = add_frame(self, *args, **kwargs)
-        _notify("frame_added", self)
+    def wrapper(self, frame, *args, **kwargs):
+        result = add_frame(self, frame, *args, **kwargs)
+        _notify("frame_added", self, lambda _dataset: frame)
         return result
 
     return wrapper

@@ -4,7 +4,10 @@ File layout: docs/ARCHITECTURE.md, "Telemetry log". The dataset tells the robot 
 are (:mod:`lerobot_ff.robots.ur_ff.dataset_hooks`):
 
 - its first ``add_frame`` of an episode opens that episode's log at ``t0``, the driver time of the
-  robot's latest observation (the frame's); every ``add_frame`` moves the episode's last frame;
+  robot's latest observation (the frame's); every ``add_frame`` moves the episode's last frame and
+  keeps the frame's identity (its observation time, ``action`` and ``observation.state``: the
+  ``frame_*`` arrays of :data:`lerobot_ff.contracts.TELEMETRY_FRAME_FIELDS`), which the conversion
+  compares with the dataset's episode before it uses the log;
 - ``save_episode`` writes the rows from ``t0`` to the last frame plus one frame period (the reset
   period lerobot-record runs before saving is not the episode's) as ``episode_XXXXXX.npz``, with
   the index the dataset gave the episode, into ``telemetry_dir`` or else
@@ -31,7 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_ff.contracts import telemetry_file_name, telemetry_path
+from lerobot_ff.contracts import (
+    FRAME_ACTION_KEY,
+    FRAME_STATE_KEY,
+    TELEMETRY_FRAME_FIELDS,
+    telemetry_file_name,
+    telemetry_path,
+)
 from lerobot_ff.control import ControlLoop, TelemetryLog
 from lerobot_ff.control.telemetry import save_rows
 
@@ -64,6 +73,18 @@ class Episode:
     dataset: object | None = None  # the LeRobotDataset whose frames these are (None: a script's)
     last_frame: float | None = None
     earlier: dict[str, np.ndarray] | None = None  # rows since t0 logged before the episode's own log
+    frames: list[tuple[float, np.ndarray, np.ndarray]] | None = None  # (t s, action, state) per frame
+
+    def frame_arrays(self) -> dict[str, np.ndarray]:
+        """The ``frame_*`` arrays (contracts.TELEMETRY_FRAME_FIELDS) of the frames the dataset took;
+        empty for a script's episode."""
+        if not self.frames:
+            return {}
+        times, actions, states = zip(*self.frames, strict=True)
+        arrays = {"frame_t": np.array(times) - self.t0, "frame_action": np.stack(actions)}
+        if all(state.size for state in states):
+            arrays["frame_state"] = np.stack(states)
+        return arrays
 
 
 class EpisodeTelemetry:
@@ -92,17 +113,18 @@ class EpisodeTelemetry:
 
     # --- dataset events (lerobot_ff.robots.ur_ff.dataset_hooks) -------------------------------
 
-    def frame_added(self, dataset) -> None:
-        """A frame (the latest observation's) joined ``dataset``'s episode buffer."""
+    def frame_added(self, dataset, frame: dict) -> None:
+        """``frame`` (the latest observation's) joined ``dataset``'s episode buffer."""
         with self._lock:
             if self.stopped:
                 return
             t = self._now() if self.observed_at is None else self.observed_at
             if self.episode is None:
                 # The buffer was created with (and will be saved under) the dataset's episode count.
-                self._open(Episode(t0=t, index=dataset.meta.total_episodes, dataset=dataset))
+                self._open(Episode(t0=t, index=dataset.meta.total_episodes, dataset=dataset, frames=[]))
             if self.episode.dataset is dataset:
                 self.episode.last_frame = t
+                self.episode.frames.append((t, _stored(frame, FRAME_ACTION_KEY), _stored(frame, FRAME_STATE_KEY)))
 
     def episode_saved(self, dataset, index: int) -> None:
         """``dataset`` saved its buffered episode as ``index``: write that episode's log."""
@@ -175,6 +197,7 @@ class EpisodeTelemetry:
             end,
         )
         rows["t"] = rows["t"] - episode.t0
+        rows.update(episode.frame_arrays())
         if log.dropped_rows:
             logger.warning(
                 "ur_ff: the episode log lost its first %d ticks (longer than %.0f s)",
@@ -194,3 +217,9 @@ class EpisodeTelemetry:
         if self.telemetry_dir is not None:
             return self.telemetry_dir / telemetry_file_name(index)
         return None if dataset is None else telemetry_path(Path(dataset.root), index)
+
+
+def _stored(frame: dict, key: str) -> np.ndarray:
+    """``frame[key]`` as the dataset stores it (float32, flat); empty when the frame lacks it."""
+    value = frame.get(key)
+    return np.zeros(0, np.float32) if value is None else np.array(value, dtype=np.float32).reshape(-1)
