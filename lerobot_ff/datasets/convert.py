@@ -200,5 +200,8 @@ def convert_dataset(
             for index, fit in fits.items()
         },
     }
-    write_converted(source, output_root, {index: fit.labels for index, fit in fits.items()}, provenance)
+    used_logs = {index: match.path for index, match in found.items() if match.log is not None}
+    write_converted(
+        source, output_root, {index: fit.labels for index, fit in fits.items()}, provenance, logs=used_logs
+    )
     return provenance

@@ -106,9 +106,10 @@ class EpisodeLogs:
         own = telemetry_path(self.root, episode.index)
         refused = None
         if own.exists():
-            log = load_reference_log(own, duration_s=duration, tolerance_s=tolerance)
+            log = load_reference_log(own)
             mismatch = self._mismatch(log, episode)
             if mismatch is None:
+                check_coverage(log, own, duration, tolerance)
                 return LogMatch(log, own)
             refused = f"{own} is not this episode's control-rate log: {mismatch}"
         elif not self.required:

@@ -18,7 +18,7 @@ DURATION_TOLERANCE_FRAMES = 2
 one period after the last frame's observation, which lags its timestamp when the record loop falls
 behind."""
 REFERENCE_TOLERANCE_M = 0.002
-"""How far an older log's reference may pass from a frame's commanded position (m) beyond what its
+"""How far (m, median over the frames) an older log's reference may pass from the commanded positions beyond what its
 reference mode explains (:func:`reference_action_mismatch`): safety clamping and float noise."""
 REFERENCE_WINDOW_FRAMES = 3
 """Frame periods after frame ``k`` by which the reference has passed frame ``k``'s command."""
@@ -43,9 +43,7 @@ class ReferenceLog:
     frame_state: np.ndarray | None = None
 
 
-def load_reference_log(
-    path: Path, duration_s: float | None = None, tolerance_s: float = 0.0
-) -> ReferenceLog:
+def load_reference_log(path: Path, duration_s: float | None = None, tolerance_s: float = 0.0) -> ReferenceLog:
     """Load and validate ``t`` and ``x_d`` (and the ``frame_*`` identity, if any) of a telemetry file
     covering ``[0, duration_s]`` (not checked when None).
 
@@ -185,27 +183,28 @@ def reference_action_mismatch(log: ReferenceLog, positions: np.ndarray, fps: flo
     frame ``k``: ``position`` and a held finite difference at once, a linear finite difference one
     period later, the spline (lookahead 2) within two knots and by at most a sixth of the commands'
     second difference (the curve at a knot is ``(P[k-1] + 4 P[k] + P[k+1]) / 6``). So for each frame
-    the closest reference position within ``[k - 1, k + REFERENCE_WINDOW_FRAMES]`` periods must lie
-    within :data:`REFERENCE_TOLERANCE_M` plus that sixth.
+    the closest reference position within ``[k - 1, k + REFERENCE_WINDOW_FRAMES]`` periods, less that
+    sixth, is the frame's excess; the median excess over the frames must stay within
+    :data:`REFERENCE_TOLERANCE_M` (a median: safety clamping may hold the reference off a few frames'
+    commands, while another episode's log is centimetres off most of them).
     """
     h = 1.0 / fps
     frames = len(positions)
     curvature = np.zeros(frames)
     if frames >= 3:
         curvature[1:-1] = np.linalg.norm(positions[2:] - 2 * positions[1:-1] + positions[:-2], axis=1) / 6
-    worst_frame, worst_excess, worst_distance = -1, 0.0, 0.0
+    excess = []
     for k, position in enumerate(positions):
         window = (log.t >= (k - 1) * h) & (log.t <= (k + REFERENCE_WINDOW_FRAMES) * h)
-        if not window.any():
-            continue
-        distance = float(np.min(np.linalg.norm(log.x_d[window, :3] - position, axis=1)))
-        excess = distance - REFERENCE_TOLERANCE_M - curvature[k]
-        if excess > worst_excess:
-            worst_frame, worst_excess, worst_distance = k, excess, distance
-    if worst_frame < 0:
+        if window.any():
+            distance = float(np.min(np.linalg.norm(log.x_d[window, :3] - position, axis=1)))
+            excess.append(max(distance - curvature[k], 0.0))
+    if not excess:
+        return "its reference has no sample near any of the episode's frames"
+    median = float(np.median(excess))
+    if median <= REFERENCE_TOLERANCE_M:
         return None
     return (
-        f"its reference passes frame {worst_frame}'s commanded position no closer than "
-        f"{worst_distance * 1000:.1f} mm (allowed {(REFERENCE_TOLERANCE_M + curvature[worst_frame]) * 1000:.1f} mm): "
-        "it follows another episode's actions"
+        f"its reference passes the episode's commanded positions {median * 1000:.1f} mm away (median over "
+        f"{len(excess)} frames; allowed {REFERENCE_TOLERANCE_M * 1000:.1f} mm): it follows another episode's actions"
     )

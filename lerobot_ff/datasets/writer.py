@@ -21,7 +21,7 @@ from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
 from lerobot.datasets.utils import serialize_dict
 from tqdm import tqdm
 
-from lerobot_ff.contracts import PROVENANCE_PATH
+from lerobot_ff.contracts import PROVENANCE_PATH, TELEMETRY_DIR, telemetry_path
 from lerobot_ff.datasets.source import EPISODES_DIR, STATS_PATH, SourceDataset
 
 
@@ -84,10 +84,27 @@ def _move_into_place(staging: Path, output_root: Path) -> None:
     shutil.rmtree(retired)
 
 
+def _place_logs(root: Path, logs: Mapping[int, Path]) -> None:
+    """``root/meta/ff_telemetry`` := copies of ``logs`` (episode index -> file) under their indices."""
+    folder = root / TELEMETRY_DIR
+    shutil.rmtree(folder, ignore_errors=True)
+    for index, path in logs.items():
+        folder.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, telemetry_path(root, index))
+
+
 def write_converted(
-    source: SourceDataset, output_root: Path, labels: Mapping[int, np.ndarray], provenance: dict
+    source: SourceDataset,
+    output_root: Path,
+    labels: Mapping[int, np.ndarray],
+    provenance: dict,
+    logs: Mapping[int, Path] | None = None,
 ) -> None:
     """Write ``source`` with its actions replaced by ``labels`` (episode index -> ``(N, D)``) to ``output_root``.
+
+    With ``logs`` (episode index -> the control-rate log it was fitted on) the output's
+    ``meta/ff_telemetry`` holds exactly those logs, each under its episode's index, whatever the
+    source's folder held (another episode's log, after an edit, is not carried on).
 
     Recomputes the action statistics (``meta/stats.json`` and the per-episode ``stats/action/*``
     columns of ``meta/episodes``) and stores ``provenance`` in ``meta/lerobot_ff.json``
@@ -99,6 +116,8 @@ def write_converted(
     feature = source.info["features"]["action"]
     try:
         shutil.copytree(source.root, staging)
+        if logs is not None:
+            _place_logs(staging, logs)
         for relative in tqdm(source.data_files, desc="Writing spline actions", unit="file"):
             _rewrite_data_file(source.root / relative, staging / relative, labels)
 

@@ -94,7 +94,8 @@ CASES = {
     "telemetry not covering the episode": (
         dict(episodes=two_episodes()),
         telemetry_too_short,
-        r"episode 0: .*episode_000000.npz covers 0.0000 .. 0.4980 s; expected it to cover the episode's frames 0 .. 1.3000 s",
+        r"episode 0: .*episode_000000.npz is not this episode's control-rate log: the log runs 0.498 s; "
+        r"the episode's 40 frames span 1.333 s",
     ),
 }
 

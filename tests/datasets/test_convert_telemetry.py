@@ -22,10 +22,15 @@ ACTION_NOISE_M = 0.002
 
 
 def write_reference_log(
-    root, episode_index: int, num_frames: int, phase: float
+    root, episode_index: int, num_frames: int, phase: float, frame_action: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A 500 Hz log in the format control/ writes, starting just before frame 0 and ending after the last."""
+    """A 500 Hz log in the format control/ writes, starting just before frame 0 and ending after the
+    last; with ``frame_action`` (F, 7) it carries the identity of the episode ur_ff recorded it with
+    (``frame_t``, ``frame_action``), else it is a log of the format before lerobot-ff kept them."""
     t = np.arange(-0.004, (num_frames - 1) / FPS + 0.02, CONTROL_PERIOD_S)
+    identity = {}
+    if frame_action is not None:
+        identity = {"frame_t": np.arange(num_frames) / FPS, "frame_action": frame_action.astype(np.float32)}
     x_d = reference_pose(np.maximum(t, 0.0), phase)
     zeros = np.zeros_like(x_d)
     path = telemetry_path(root, episode_index)
@@ -42,6 +47,7 @@ def write_reference_log(
         command=zeros,
         limit_flags=np.zeros(len(t), dtype=np.int64),
         gripper_d=np.zeros(len(t)),
+        **identity,
     )
     return t, x_d
 
@@ -64,7 +70,7 @@ def test_fit_uses_the_reference_log_and_says_so(make_dataset, tmp_path):
     noisy = episode_actions(FRAMES, PHASE)
     noisy[:, :3] += rng.normal(0, ACTION_NOISE_M, (FRAMES, 3))  # what was recorded at 30 Hz
     root = make_dataset("source", [noisy, episode_actions(100, 1.5)])
-    t, x_d = write_reference_log(root, 0, FRAMES, PHASE)
+    t, x_d = write_reference_log(root, 0, FRAMES, PHASE, frame_action=noisy)
     digest = tree_digest(root)
 
     convert_dataset("test/ur_ff_pose", root, tmp_path / "out")

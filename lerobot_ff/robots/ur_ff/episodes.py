@@ -37,7 +37,6 @@ import numpy as np
 from lerobot_ff.contracts import (
     FRAME_ACTION_KEY,
     FRAME_STATE_KEY,
-    TELEMETRY_FRAME_FIELDS,
     telemetry_file_name,
     telemetry_path,
 )
@@ -124,7 +123,9 @@ class EpisodeTelemetry:
                 self._open(Episode(t0=t, index=dataset.meta.total_episodes, dataset=dataset, frames=[]))
             if self.episode.dataset is dataset:
                 self.episode.last_frame = t
-                self.episode.frames.append((t, _stored(frame, FRAME_ACTION_KEY), _stored(frame, FRAME_STATE_KEY)))
+                self.episode.frames.append(
+                    (t, _stored(frame, FRAME_ACTION_KEY), _stored(frame, FRAME_STATE_KEY))
+                )
 
     def episode_saved(self, dataset, index: int) -> None:
         """``dataset`` saved its buffered episode as ``index``: write that episode's log."""
