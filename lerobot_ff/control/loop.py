@@ -176,6 +176,12 @@ class ControlLoop:
             old, self.telemetry = self.telemetry, telemetry
             return old
 
+    def telemetry_since(self, t: float) -> dict[str, np.ndarray]:
+        """Copies of the installed log's rows with ``t >= t`` (s, driver clock), under the lock: keep
+        ``t`` recent (a copy of the tail, not of the whole log, holds the control thread off)."""
+        with self.lock:
+            return self.telemetry.arrays(since=t)
+
     # --- the tick ------------------------------------------------------------------------
 
     def _store_state(self, state: RobotState) -> None:

@@ -73,11 +73,15 @@ class TelemetryLog:
         chunk["gripper_d"][row] = gripper_d
         self._row = row + 1
 
-    def arrays(self, t0: float = 0.0) -> dict[str, np.ndarray]:
-        """All rows as new arrays, ``t`` shifted to seconds since ``t0`` (s, driver clock)."""
+    def arrays(self, t0: float = 0.0, since: float | None = None) -> dict[str, np.ndarray]:
+        """All rows (with ``since``: those with ``t >= since``, s on the driver clock, copying only
+        the chunks that hold them) as new arrays, ``t`` shifted to seconds since ``t0`` (s)."""
         # Read the chunk list and row count once: a tick appending meanwhile (another thread)
         # must not leave the fields with different lengths.
         chunks, rows = list(self._chunks), self._row
+        if since is not None:
+            while len(chunks) > 1 and chunks[0]["t"][-1] < since:
+                chunks.pop(0)
         joined = {}
         for name in chunks[0]:
             parts = [chunk[name] for chunk in chunks[:-1]] + [chunks[-1][name][:rows]]
@@ -85,6 +89,9 @@ class TelemetryLog:
         vectors = joined.pop("vectors")
         out = {name: np.ascontiguousarray(vectors[:, k]) for k, name in enumerate(VECTOR_FIELDS)}
         out.update(joined)
+        if since is not None:
+            keep = out["t"] >= since
+            out = {name: values[keep] for name, values in out.items()}
         out["t"] = out["t"] - t0
         return out
 

@@ -61,19 +61,26 @@ class Recorder:
         dataset) adds the frame. Returns the driver time (s) of each frame's observation."""
         times = []
         for _ in range(frames):
-            times.append(self.robot.now())
-            observation = self.robot.get_observation()
-            self.target[:3] += step_m
-            action = {**dict(zip(POSE_KEYS, self.target.tolist(), strict=True)), "gripper.pos": 0.0}
+            t, action = self.frame(step_m, dataset)
             self.robot.send_action(action)
-            if dataset is not None:
-                frame = {
-                    **build_dataset_frame(dataset.features, observation, prefix="observation"),
-                    **build_dataset_frame(dataset.features, action, prefix="action"),
-                    "task": TASK,
-                }
-                dataset.add_frame(frame)
+            times.append(t)
         return times
+
+    def frame(self, step_m, dataset=None) -> tuple[float, dict]:
+        """One frame up to its action (not sent: a lock-step robot runs the frame's period when it
+        is); the frame is added to ``dataset``. Returns the observation's driver time (s) and the action."""
+        t = self.robot.now()
+        observation = self.robot.get_observation()
+        self.target[:3] += step_m
+        action = {**dict(zip(POSE_KEYS, self.target.tolist(), strict=True)), "gripper.pos": 0.0}
+        if dataset is not None:
+            frame = {
+                **build_dataset_frame(dataset.features, observation, prefix="observation"),
+                **build_dataset_frame(dataset.features, action, prefix="action"),
+                "task": TASK,
+            }
+            dataset.add_frame(frame)
+        return t, action
 
     def episode(self, dataset, step_m, reset_frames=RESET_FRAMES, rerecord=False) -> list[float]:
         """One episode moving the target by ``step_m`` per frame, the reset period (the target rises
@@ -170,6 +177,36 @@ def test_back_to_back_episodes_with_streaming_encoding(tmp_path, cameras):
     assert sorted(path.name for path in folder.iterdir()) == ["episode_000000.npz", "episode_000001.npz"]
     for index, frame_times in enumerate(times):
         assert_covers_exactly(load_log(folder / f"episode_{index:06d}.npz"), frame_times)
+
+
+def test_an_episode_saved_before_the_loop_ran_its_last_frame_period_still_covers_it(tmp_path):
+    """In real time with streaming encoding, save_episode can return before the control thread has
+    run the last frame's period, and the next episode begins at once (what made the end-to-end
+    streaming test flaky: the log ended at the last frame). Lock-step makes that order exact: the
+    last frame is added and the episode saved before its period's ticks run."""
+    robot = make_robot(tmp_path)
+    robot.connect()
+    step = np.array([0.001, 0.0, 0.0])
+    try:
+        dataset = create_dataset(robot, tmp_path / "dataset", streaming_encoding=True)
+        recorder = Recorder(robot)
+        first = recorder.loop(FRAMES - 1, step, dataset)
+        last, action = recorder.frame(step, dataset)
+        dataset.save_episode()
+        assert not telemetry_path(tmp_path / "dataset", 0).exists()  # it waits for its last ticks
+        robot.send_action(action)  # the last frame's period runs now
+        second = recorder.episode(dataset, -step, reset_frames=0)
+        assert telemetry_path(tmp_path / "dataset", 0).exists()  # written once the loop passed its end
+        dataset.finalize()
+    finally:
+        robot.disconnect()
+    folder = tmp_path / "dataset" / "meta" / "ff_telemetry"
+    assert sorted(path.name for path in folder.iterdir()) == ["episode_000000.npz", "episode_000001.npz"]
+    log = load_log(folder / "episode_000000.npz")
+    assert_covers_exactly(log, [*first, last])
+    assert log["x_d"][-1, 0] - log["x_d"][0, 0] > 0.008  # its own motion (+x), none of the next (-x)
+    assert len(log["frame_action"]) == FRAMES
+    assert_covers_exactly(load_log(folder / "episode_000001.npz"), second)
 
 
 def test_telemetry_dir_overrides_the_dataset_folder(tmp_path):

@@ -11,7 +11,11 @@ are (:mod:`lerobot_ff.robots.ur_ff.dataset_hooks`):
 - ``save_episode`` writes the rows from ``t0`` to the last frame plus one frame period (the reset
   period lerobot-record runs before saving is not the episode's) as ``episode_XXXXXX.npz``, with
   the index the dataset gave the episode, into ``telemetry_dir`` or else
-  ``<dataset root>/meta/ff_telemetry``;
+  ``<dataset root>/meta/ff_telemetry``. A dataset may save before the control loop has logged that
+  last frame period (streaming encoding and no reset period: ``save_episode`` returns at once and
+  the next episode begins); the episode is then *unfinished*: it takes the ticks it lacks from the
+  logs that follow and is written at the first event (the next frames, any log swap, a disconnect)
+  that finds the loop past its end, so its file never ends early;
 - ``clear_episode_buffer`` (re-record) discards the open log.
 
 Scripts that know their episodes call :meth:`EpisodeTelemetry.start` / :meth:`EpisodeTelemetry.end`.
@@ -47,6 +51,7 @@ logger = logging.getLogger(__name__)
 
 IDLE_LOG_ROWS = 8192  # ticks kept outside episodes (a ring), ~16 s at 500 Hz
 EPISODE_LOG_MAX_S = 900.0  # longest episode (or run) log kept, s: older rows are dropped
+TICK_TOLERANCE_S = 1e-9  # a tick within this of an episode's end belongs to the next period (s)
 
 
 def idle_log() -> TelemetryLog:
@@ -86,6 +91,32 @@ class Episode:
         return arrays
 
 
+@dataclass
+class Unfinished:
+    """A saved episode whose log still lacks ticks before ``end`` (s, driver clock)."""
+
+    episode: Episode
+    path: Path
+    end: float
+    rows: dict[str, np.ndarray]  # its rows so far (t >= t0, driver clock)
+
+    def needs_from(self, dt: float) -> float:
+        """s, driver clock: its rows from here on are missing (half a tick after its last one)."""
+        t = self.rows["t"]
+        return self.episode.t0 if len(t) == 0 else float(t[-1]) + dt / 2
+
+    def take(self, rows: dict[str, np.ndarray], dt: float) -> bool:
+        """Append the ``rows`` it lacks (later than its last one); True once it reaches ``end``."""
+        later = rows_between(rows, self.needs_from(dt))
+        self.rows = {name: np.concatenate([values, later[name]]) for name, values in self.rows.items()}
+        return reached(self.rows, self.end, dt)
+
+
+def reached(rows: dict[str, np.ndarray], end: float, dt: float) -> bool:
+    """Whether ``rows`` hold every tick (period ``dt`` s) before ``end`` (s): the next would not be."""
+    return len(rows["t"]) > 0 and rows["t"][-1] + dt >= end - TICK_TOLERANCE_S
+
+
 class EpisodeTelemetry:
     """The episode logs of one connection of a robot's control ``loop`` (a dataset-hook listener)."""
 
@@ -98,6 +129,7 @@ class EpisodeTelemetry:
         self._lock = threading.Lock()
         self._episode_rows = int(EPISODE_LOG_MAX_S / loop.dt)
         self._run: tuple[float, Path] | None = None  # (start s, file) while the run log is kept
+        self._unfinished: Unfinished | None = None  # saved, waiting for its last ticks
         if self.telemetry_dir is not None:
             name = datetime.now().strftime("run_%Y%m%d-%H%M%S-%f.npz")
             self.loop.swap_telemetry(TelemetryLog(max_rows=self._episode_rows))
@@ -121,6 +153,8 @@ class EpisodeTelemetry:
             if self.episode is None:
                 # The buffer was created with (and will be saved under) the dataset's episode count.
                 self._open(Episode(t0=t, index=dataset.meta.total_episodes, dataset=dataset, frames=[]))
+            elif self._unfinished is not None:
+                self._settle(self.loop.telemetry_since(self._unfinished.needs_from(self.loop.dt)))
             if self.episode.dataset is dataset:
                 self.episode.last_frame = t
                 self.episode.frames.append(
@@ -141,7 +175,7 @@ class EpisodeTelemetry:
             if self.stopped or self.episode is None or self.episode.dataset is not dataset:
                 return
             self.episode = None
-            self.loop.swap_telemetry(idle_log())
+            self._settle(self.loop.swap_telemetry(idle_log()).arrays())
             logger.info("ur_ff: discarded the control-rate log of the re-recorded episode")
 
     # --- scripts, failures, disconnect ---------------------------------------------------------
@@ -168,6 +202,8 @@ class EpisodeTelemetry:
         stands and ignore later events. Idempotent; returns the file written, if any."""
         with self._lock:
             self.stopped = True
+            if self._unfinished is not None:  # as far as the loop got
+                self._settle(self.loop.telemetry_since(self._unfinished.needs_from(self.loop.dt)), force=True)
             if self.episode is not None:
                 return self._close(self._open_path())
             if self._run is None:
@@ -181,30 +217,49 @@ class EpisodeTelemetry:
     # --- internals (caller holds the lock) ---------------------------------------------------------
 
     def _open(self, episode: Episode) -> None:
-        previous = self.loop.swap_telemetry(TelemetryLog(max_rows=self._episode_rows))
-        episode.earlier = rows_between(previous.arrays(), episode.t0)
+        previous = self.loop.swap_telemetry(TelemetryLog(max_rows=self._episode_rows)).arrays()
+        self._settle(previous)
+        episode.earlier = rows_between(previous, episode.t0)
         self.episode, self._run = episode, None  # the run log is kept only if no episode is recorded
 
     def _close(self, path: Path | None, end: float | None = None) -> Path | None:
-        """Swap the open episode's log out and save its rows from t0 to ``end`` (s, driver clock)."""
+        """Swap the open episode's log out and save its rows from t0 to ``end`` (s, driver clock);
+        an ``end`` the loop has not reached yet leaves the episode unfinished (written later)."""
         episode, self.episode = self.episode, None
         log = self.loop.swap_telemetry(idle_log())
+        later = log.arrays()
+        self._settle(later)
         if path is None:
             return None
-        later = log.arrays()
-        rows = rows_between(
-            {name: np.concatenate([episode.earlier[name], values]) for name, values in later.items()},
-            episode.t0,
-            end,
-        )
-        rows["t"] = rows["t"] - episode.t0
-        rows.update(episode.frame_arrays())
         if log.dropped_rows:
             logger.warning(
                 "ur_ff: the episode log lost its first %d ticks (longer than %.0f s)",
                 log.dropped_rows,
                 EPISODE_LOG_MAX_S,
             )
+        rows = rows_between(
+            {name: np.concatenate([episode.earlier[name], values]) for name, values in later.items()},
+            episode.t0,
+        )
+        if end is not None and not reached(rows, end, self.loop.dt):
+            self._unfinished = Unfinished(episode, path, end, rows)
+            return None
+        return self._write(episode, path, rows, end)
+
+    def _settle(self, rows: dict[str, np.ndarray], force: bool = False) -> None:
+        """Give the unfinished episode (if any) the ``rows`` it lacks; write it once it has them all
+        (or, with ``force``, as it stands)."""
+        unfinished = self._unfinished
+        if unfinished is None or not (unfinished.take(rows, self.loop.dt) or force):
+            return
+        self._unfinished = None
+        self._write(unfinished.episode, unfinished.path, unfinished.rows, unfinished.end)
+
+    def _write(self, episode: Episode, path: Path, rows: dict[str, np.ndarray], end: float | None) -> Path:
+        """Save ``rows`` (driver clock) before ``end`` as ``episode``'s log at ``path``."""
+        if end is not None:
+            rows = rows_between(rows, -np.inf, end - TICK_TOLERANCE_S)
+        rows = {**rows, "t": rows["t"] - episode.t0, **episode.frame_arrays()}
         saved = save_rows(path, rows)
         logger.info("ur_ff: saved %d control ticks of the episode to %s", len(rows["t"]), saved)
         return saved
