@@ -15,6 +15,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "lerobot_ff.datasets.convert",
         "Convert a LeRobot dataset of pose actions to B-spline control points (spline action space).",
     ),
+    "telemetry": (
+        "lerobot_ff.datasets.attach",
+        "Give a dataset edited by lerobot-edit-dataset its episodes' control-rate logs back, under the new indices.",
+    ),
     "bench": (
         "lerobot_ff.benchmarks.cli",
         "Run a benchmark (fit, control, sim), print a table and write JSON.",

@@ -48,7 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="FOLDER",
         help="a dataset (its meta/ff_telemetry) or a folder of telemetry logs to find the episodes' logs "
-        "in, e.g. the dataset an lerobot-edit-dataset delete/split/merge started from (repeatable)",
+        "in, e.g. the dataset an lerobot-edit-dataset delete/split/merge started from (repeatable; "
+        "<root>_old, where an in-place edit leaves it, is searched without it)",
     )
     parser.add_argument(
         "--telemetry-mismatch",
@@ -169,9 +170,10 @@ def convert_dataset(
     if problems and any(match.refused for match in found.values()):
         problems.append(
             "a log is used only for the episode it was recorded with: after lerobot-edit-dataset "
-            "(delete_episodes, split, merge) pass --telemetry-from <the dataset(s) it started from, or "
-            "<root>_old after an in-place edit>; or --telemetry-mismatch=actions to fit those episodes "
-            "on their frame-rate actions"
+            "(delete_episodes, split, merge) to a new root pass --telemetry-from <the dataset(s) it "
+            "started from> (after an in-place edit <root>_old is searched by itself), or write them "
+            "back once with `lerobot-ff telemetry --root <root> --telemetry-from <...>`; or "
+            "--telemetry-mismatch=actions to fit those episodes on their frame-rate actions"
         )
     if problems:
         raise DatasetConversionError(f"cannot convert the dataset at {root}:\n  " + "\n  ".join(problems))

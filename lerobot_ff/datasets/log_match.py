@@ -9,6 +9,8 @@ split or merged the episodes. What makes a log an episode's: :func:`~lerobot_ff.
 from __future__ import annotations
 
 import hashlib
+import shutil
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +28,7 @@ from lerobot_ff.datasets.telemetry import (
 )
 
 UR_FF_ROBOT_TYPE = "ur_ff"  # a dataset's info.json robot_type recorded by lerobot-ff's robot
+IN_PLACE_BACKUP_SUFFIX = "_old"  # lerobot-edit-dataset's get_output_path: the edited dataset's backup
 
 
 @dataclass(frozen=True)
@@ -53,17 +56,26 @@ def _content_key(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def in_place_backup(root: Path) -> Path | None:
+    """``<root>_old``, where an in-place ``lerobot-edit-dataset`` moved the dataset it edited, if it
+    holds telemetry logs (then searched without being named)."""
+    backup = root.with_name(root.name + IN_PLACE_BACKUP_SUFFIX)
+    return backup if any((backup / TELEMETRY_DIR).glob("*.npz")) else None
+
+
 class EpisodeLogs:
     """The candidate logs of one source dataset's episodes (its own, and those of ``folders``)."""
 
-    def __init__(self, source: SourceDataset, folders: list[Path]):
+    def __init__(self, source: SourceDataset, folders: list[Path], required: bool = False):
         self.root, self.fps = source.root, source.fps
         self.pose_columns = [source.action_names.index(key) for key in POSE_KEYS]
-        self.required = source.info.get("robot_type") == UR_FF_ROBOT_TYPE or bool(folders)
-        self.folders = folders
+        # every episode must have its log: asked for, a ur_ff recording, or folders to search
+        self.required = required or source.info.get("robot_type") == UR_FF_ROBOT_TYPE or bool(folders)
+        backup = in_place_backup(source.root)
+        self.folders = folders + ([backup] if backup is not None and backup not in folders else [])
         self._by_identity: dict[str, list[Path]] = {}  # identity key -> logs with frame_action
         self._older: list[tuple[Path, float]] = []  # (log, span s) without frame_action
-        for folder in folders:
+        for folder in self.folders:
             self._index(folder)
 
     def _index(self, folder: Path) -> None:
@@ -127,3 +139,19 @@ class EpisodeLogs:
             )
         refused = refused or f"no control-rate log ({own} is missing, and the dataset was recorded by ur_ff)"
         return LogMatch(refused=refused + (f"; none in {searched} matches it" if self.folders else ""))
+
+
+def place_logs(root: Path, logs: Mapping[int, Path]) -> None:
+    """``root/meta/ff_telemetry`` := copies of ``logs`` (episode index -> file) under their indices and
+    nothing else. The copies are staged first, so ``logs`` may be files of that very folder."""
+    folder = root / TELEMETRY_DIR
+    staging = folder.with_name(f".{folder.name}.partial")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    for index, path in logs.items():
+        shutil.copyfile(path, staging / telemetry_path(root, index).name)
+    shutil.rmtree(folder, ignore_errors=True)
+    if logs:
+        staging.rename(folder)
+    else:
+        staging.rmdir()

@@ -21,7 +21,8 @@ from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
 from lerobot.datasets.utils import serialize_dict
 from tqdm import tqdm
 
-from lerobot_ff.contracts import PROVENANCE_PATH, TELEMETRY_DIR, telemetry_path
+from lerobot_ff.contracts import PROVENANCE_PATH
+from lerobot_ff.datasets.log_match import place_logs
 from lerobot_ff.datasets.source import EPISODES_DIR, STATS_PATH, SourceDataset
 
 
@@ -44,7 +45,14 @@ def _action_column(table: pa.Table, labels: Mapping[int, np.ndarray]) -> pa.Arra
     values = pa.array(
         rows.astype(action_type.value_type.to_pandas_dtype()).reshape(-1), action_type.value_type
     )
-    return pa.FixedSizeListArray.from_arrays(values, rows.shape[1])
+    if pa.types.is_fixed_size_list(action_type):
+        return pa.FixedSizeListArray.from_arrays(values, rows.shape[1])
+    # lerobot-edit-dataset merge writes the column as a variable-size list of the same width
+    offsets = np.arange(0, len(values) + 1, rows.shape[1])
+    list_class = pa.LargeListArray if pa.types.is_large_list(action_type) else pa.ListArray
+    return list_class.from_arrays(
+        pa.array(offsets, pa.int64() if list_class is pa.LargeListArray else pa.int32()), values
+    )
 
 
 def _rewrite_data_file(source: Path, target: Path, labels: Mapping[int, np.ndarray]) -> None:
@@ -84,15 +92,6 @@ def _move_into_place(staging: Path, output_root: Path) -> None:
     shutil.rmtree(retired)
 
 
-def _place_logs(root: Path, logs: Mapping[int, Path]) -> None:
-    """``root/meta/ff_telemetry`` := copies of ``logs`` (episode index -> file) under their indices."""
-    folder = root / TELEMETRY_DIR
-    shutil.rmtree(folder, ignore_errors=True)
-    for index, path in logs.items():
-        folder.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(path, telemetry_path(root, index))
-
-
 def write_converted(
     source: SourceDataset,
     output_root: Path,
@@ -117,7 +116,7 @@ def write_converted(
     try:
         shutil.copytree(source.root, staging)
         if logs is not None:
-            _place_logs(staging, logs)
+            place_logs(staging, logs)
         for relative in tqdm(source.data_files, desc="Writing spline actions", unit="file"):
             _rewrite_data_file(source.root / relative, staging / relative, labels)
 

@@ -1,0 +1,147 @@
+"""The control-rate logs of a ur_ff recording through LeRobot's own dataset tools (issue 14).
+
+A small simulated recording (tests/sim_dataset.py: ur_ff on MuJoCo through LeRobot's ``record()``,
+two episodes) is edited by the installed ``lerobot-edit-dataset`` (delete_episodes to a new root
+and in place, split, merge), which writes none of ``meta/ff_telemetry``; ``lerobot-ff convert``
+(finding the logs by content in ``--telemetry-from`` folders and ``<root>_old``) and
+``lerobot-ff telemetry`` (writing them back under the new indices) must then fit every episode on
+its own log: the converted log is byte for byte the one recorded with that episode, and the fitted
+curve follows the episode's own actions to the recording's tracking tolerance.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lerobot_ff.contracts import TELEMETRY_DIR, telemetry_path
+from lerobot_ff.datasets import read_provenance
+from lerobot_ff.datasets.convert import convert_dataset
+from lerobot_ff.datasets.errors import DatasetConversionError
+from lerobot_ff.datasets.source import load_source
+from lerobot_ff.datasets.telemetry import REFERENCE_TOLERANCE_M
+from tests.datasets.pose_datasets import decode_labels, episode_labels
+from tests.e2e.cli import run_cli
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("dataset_tools")
+
+
+def edit(workdir: Path, *args: str) -> str:
+    return run_cli("lerobot-edit-dataset", *args, cwd=workdir)
+
+
+def recorded_log(sim_dataset, episode: int) -> bytes:
+    return telemetry_path(sim_dataset.root, episode).read_bytes()
+
+
+def check_fitted_on_own_logs(root: Path, repo_id: str, origins: list[bytes], output: Path, **options) -> None:
+    """Convert ``root``; episode ``i`` must be fitted on the log recorded with it (``origins[i]``)."""
+    convert_dataset(repo_id, root, output, **options)
+    provenance = read_provenance(output)
+    source = load_source(root, 1)
+    labels = episode_labels(output)
+    assert [episode.index for episode in source.episodes] == list(range(len(origins)))
+    for episode, origin in zip(source.episodes, origins, strict=True):
+        fit = provenance["episodes"][str(episode.index)]
+        assert fit["fit_source"] == "telemetry" and fit["telemetry_identity"] == "frames"
+        assert telemetry_path(output, episode.index).read_bytes() == origin
+        # The reference of a linear finite difference reaches frame k's target when frame k + 1 is
+        # observed: the fitted curve one frame on is the episode's own action.
+        pose, _ = decode_labels(labels[episode.index], np.array(fit["start_pose"]), source.fps)
+        error = np.linalg.norm(pose[1:, :3] - episode.actions[:-1, :3], axis=1)
+        assert error.max() < REFERENCE_TOLERANCE_M, f"episode {episode.index}: {error.max() * 1000:.2f} mm"
+
+
+def test_delete_episodes_to_a_new_root(sim_dataset, workdir):
+    edited = workdir / "deleted"
+    edit(
+        workdir,
+        f"--repo_id={sim_dataset.repo_id}",
+        f"--root={sim_dataset.root}",
+        "--new_repo_id=local/deleted",
+        f"--new_root={edited}",
+        "--operation.type=delete_episodes",
+        "--operation.episode_indices=[0]",
+    )
+    assert not (edited / TELEMETRY_DIR).exists()  # what LeRobot's tool writes
+    with pytest.raises(
+        DatasetConversionError, match=r"(?s)episode 0: no control-rate log .*--telemetry-from"
+    ):
+        convert_dataset("local/deleted", edited, workdir / "refused")
+    origins = [recorded_log(sim_dataset, 1)]
+    check_fitted_on_own_logs(
+        edited, "local/deleted", origins, workdir / "deleted_bspline", telemetry_from=[sim_dataset.root]
+    )
+    # or the edited dataset gets its logs back, under its own indices (then it carries them on)
+    run_cli(
+        "lerobot-ff", "telemetry", f"--root={edited}", f"--telemetry-from={sim_dataset.root}", cwd=workdir
+    )
+    assert telemetry_path(edited, 0).read_bytes() == origins[0]
+    check_fitted_on_own_logs(edited, "local/deleted", origins, workdir / "deleted_attached")
+
+
+def test_delete_episodes_in_place_and_the_old_logs_copied_back(sim_dataset, workdir):
+    root = workdir / "in_place"
+    shutil.copytree(sim_dataset.root, root)
+    edit(
+        workdir,
+        f"--repo_id={sim_dataset.repo_id}",
+        f"--root={root}",
+        f"--new_root={root}",
+        "--operation.type=delete_episodes",
+        "--operation.episode_indices=[0]",
+    )
+    backup = root.with_name(root.name + "_old")
+    assert (backup / TELEMETRY_DIR).is_dir() and not (root / TELEMETRY_DIR).exists()
+    origins = [recorded_log(sim_dataset, 1)]
+    check_fitted_on_own_logs(root, sim_dataset.repo_id, origins, workdir / "in_place_bspline")
+    # The issue's repro: the user copies the old logs back; episode_000000.npz is the old episode 0's.
+    shutil.copytree(backup / TELEMETRY_DIR, root / TELEMETRY_DIR)
+    check_fitted_on_own_logs(root, sim_dataset.repo_id, origins, workdir / "copied_back_bspline")
+    backup.rename(workdir / "moved_away")  # without the backup to find the right one: refused
+    with pytest.raises(
+        DatasetConversionError, match=r"episode 0: .*episode_000000\.npz is not this episode's"
+    ):
+        convert_dataset(sim_dataset.repo_id, root, workdir / "copied_back_refused")
+    assert not (workdir / "copied_back_refused").exists()
+
+
+def test_split_then_merge_in_the_other_order(sim_dataset, workdir):
+    splits = workdir / "splits"
+    edit(
+        workdir,
+        f"--repo_id={sim_dataset.repo_id}",
+        f"--root={sim_dataset.root}",
+        f"--new_root={splits}",
+        "--operation.type=split",
+        '--operation.splits={"first": [0], "second": [1]}',
+    )
+    for name, episode in (("first", 0), ("second", 1)):
+        check_fitted_on_own_logs(
+            splits / name,
+            f"{sim_dataset.repo_id}_{name}",
+            [recorded_log(sim_dataset, episode)],
+            workdir / f"{name}_bspline",
+            telemetry_from=[sim_dataset.root],
+        )
+    merged = workdir / "merged"
+    edit(
+        workdir,
+        "--new_repo_id=local/merged",
+        f"--new_root={merged}",
+        "--operation.type=merge",
+        f"--operation.repo_ids=['{sim_dataset.repo_id}_second', '{sim_dataset.repo_id}_first']",
+        f"--operation.roots=['{splits / 'second'}', '{splits / 'first'}']",
+    )
+    origins = [recorded_log(sim_dataset, 1), recorded_log(sim_dataset, 0)]
+    check_fitted_on_own_logs(
+        merged, "local/merged", origins, workdir / "merged_bspline", telemetry_from=[sim_dataset.root]
+    )
