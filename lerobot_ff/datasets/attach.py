@@ -15,17 +15,23 @@ import argparse
 from pathlib import Path
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--root", type=Path, required=True, help="the edited dataset's folder")
+def add_telemetry_from_argument(parser: argparse.ArgumentParser) -> None:
+    """``--telemetry-from FOLDER`` (repeatable): where an edited dataset's logs are searched."""
     parser.add_argument(
         "--telemetry-from",
         type=Path,
         action="append",
         default=[],
         metavar="FOLDER",
-        help="a dataset (its meta/ff_telemetry) or a folder of telemetry logs the edit started from "
-        "(repeatable; <root>_old is searched without it)",
+        help="a dataset (its meta/ff_telemetry) or a folder of telemetry logs to find the episodes' logs "
+        "in, e.g. the dataset an lerobot-edit-dataset delete/split/merge started from (repeatable; "
+        "<root>_old, where an in-place edit leaves it, is searched without it)",
     )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--root", type=Path, required=True, help="the edited dataset's folder")
+    add_telemetry_from_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:

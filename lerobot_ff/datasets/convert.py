@@ -19,6 +19,7 @@ import argparse
 import math
 from pathlib import Path
 
+from lerobot_ff.datasets.attach import add_telemetry_from_argument
 from lerobot_ff.datasets.episode_fit import DEFAULT_SMOOTHING, LOOKAHEAD, MIN_FRAMES, TELEMETRY_SMOOTHING
 
 ACTION_SPACE = "bspline"
@@ -41,16 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="second-difference penalty (> 0) for episodes fitted on frame-rate actions "
         f"(default {DEFAULT_SMOOTHING}); fits on the control-rate log use {TELEMETRY_SMOOTHING:g}",
     )
-    parser.add_argument(
-        "--telemetry-from",
-        type=Path,
-        action="append",
-        default=[],
-        metavar="FOLDER",
-        help="a dataset (its meta/ff_telemetry) or a folder of telemetry logs to find the episodes' logs "
-        "in, e.g. the dataset an lerobot-edit-dataset delete/split/merge started from (repeatable; "
-        "<root>_old, where an in-place edit leaves it, is searched without it)",
-    )
+    add_telemetry_from_argument(parser)
     parser.add_argument(
         "--telemetry-mismatch",
         choices=TELEMETRY_MISMATCH_CHOICES,
