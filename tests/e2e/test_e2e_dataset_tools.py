@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -60,7 +61,9 @@ def check_fitted_on_own_logs(root: Path, repo_id: str, origins: list[bytes], out
         assert error.max() < REFERENCE_TOLERANCE_M, f"episode {episode.index}: {error.max() * 1000:.2f} mm"
 
 
-def test_delete_episodes_to_a_new_root(sim_dataset, workdir):
+@pytest.fixture(scope="module")
+def deleted(sim_dataset, workdir) -> Path:
+    """The recording less its episode 0, by lerobot-edit-dataset to a new root (old 1 is now 0)."""
     edited = workdir / "deleted"
     edit(
         workdir,
@@ -71,6 +74,17 @@ def test_delete_episodes_to_a_new_root(sim_dataset, workdir):
         "--operation.type=delete_episodes",
         "--operation.episode_indices=[0]",
     )
+    return edited
+
+
+def attach(edited: Path, origin: Path, workdir: Path) -> None:
+    """``lerobot-ff telemetry``: the edited dataset gets its logs back, under its own indices."""
+    run_cli("lerobot-ff", "telemetry", f"--root={edited}", f"--telemetry-from={origin}", cwd=workdir)
+
+
+def test_delete_episodes_to_a_new_root(sim_dataset, workdir, deleted):
+    edited = workdir / "deleted_copy"
+    shutil.copytree(deleted, edited)
     assert not (edited / TELEMETRY_DIR).exists()  # what LeRobot's tool writes
     with pytest.raises(
         DatasetConversionError, match=r"(?s)episode 0: no control-rate log .*--telemetry-from"
@@ -80,10 +94,7 @@ def test_delete_episodes_to_a_new_root(sim_dataset, workdir):
     check_fitted_on_own_logs(
         edited, "local/deleted", origins, workdir / "deleted_bspline", telemetry_from=[sim_dataset.root]
     )
-    # or the edited dataset gets its logs back, under its own indices (then it carries them on)
-    run_cli(
-        "lerobot-ff", "telemetry", f"--root={edited}", f"--telemetry-from={sim_dataset.root}", cwd=workdir
-    )
+    attach(edited, sim_dataset.root, workdir)  # then it carries them on
     assert telemetry_path(edited, 0).read_bytes() == origins[0]
     check_fitted_on_own_logs(edited, "local/deleted", origins, workdir / "deleted_attached")
 
@@ -145,3 +156,82 @@ def test_split_then_merge_in_the_other_order(sim_dataset, workdir):
     check_fitted_on_own_logs(
         merged, "local/merged", origins, workdir / "merged_bspline", telemetry_from=[sim_dataset.root]
     )
+
+
+# --- the hub: push_to_hub and a download to a new root ----------------------------------------------
+
+
+class FakeHub:
+    """The Hugging Face Hub as huggingface_hub's client sees it, on a local folder: the client's
+    own ``filter_repo_objects`` decides which files an upload or a download with LeRobot's
+    ``allow_patterns`` / ``ignore_patterns`` takes (the outermost SDK object is all that is fake)."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+
+    def install(self, monkeypatch) -> None:
+        from huggingface_hub import DatasetCard, HfApi, repocard
+        from lerobot.datasets import dataset_metadata, lerobot_dataset
+        from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
+
+        hub = self
+        refs = SimpleNamespace(branches=[], tags=[SimpleNamespace(name=CODEBASE_VERSION)])
+        monkeypatch.setattr(
+            HfApi,
+            "create_repo",
+            lambda api, repo_id, **_: hub.repo(repo_id).mkdir(parents=True, exist_ok=True),
+        )
+        monkeypatch.setattr(HfApi, "upload_folder", lambda api, **kwargs: hub.upload(**kwargs))
+        monkeypatch.setattr(HfApi, "upload_file", lambda api, **_: None)
+        monkeypatch.setattr(HfApi, "create_tag", lambda api, *args, **_: None)
+        monkeypatch.setattr(HfApi, "delete_tag", lambda api, *args, **_: None)
+        monkeypatch.setattr(HfApi, "list_repo_refs", lambda api, *args, **_: refs)
+        monkeypatch.setattr(DatasetCard, "validate", lambda card, **_: None)
+        monkeypatch.setattr(repocard, "upload_file", lambda **_: None)  # bound to the default client
+        for module in (dataset_metadata, lerobot_dataset):
+            monkeypatch.setattr(module, "snapshot_download", hub.download)
+
+    def repo(self, repo_id: str) -> Path:
+        return self.folder / repo_id
+
+    @staticmethod
+    def _copy(source: Path, target: Path, allow_patterns, ignore_patterns) -> None:
+        from huggingface_hub.utils import filter_repo_objects
+
+        files = [path.relative_to(source).as_posix() for path in source.rglob("*") if path.is_file()]
+        for relative in filter_repo_objects(
+            files, allow_patterns=allow_patterns, ignore_patterns=ignore_patterns
+        ):
+            (target / relative).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source / relative, target / relative)
+
+    def upload(self, repo_id, folder_path, allow_patterns=None, ignore_patterns=None, **_) -> None:
+        from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS
+
+        ignore = [*(ignore_patterns or []), *DEFAULT_IGNORE_PATTERNS]
+        self._copy(Path(folder_path), self.repo(repo_id), allow_patterns, ignore)
+
+    def download(self, repo_id, local_dir=None, allow_patterns=None, ignore_patterns=None, **_) -> str:
+        assert local_dir is not None, "the test downloads to a root it names"
+        self._copy(self.repo(repo_id), Path(local_dir), allow_patterns, ignore_patterns)
+        return str(local_dir)
+
+
+def test_a_dataset_pushed_to_the_hub_and_downloaded_keeps_its_logs_paired(
+    sim_dataset, workdir, deleted, monkeypatch
+):
+    from lerobot.datasets import LeRobotDataset
+
+    FakeHub(workdir / "hub").install(monkeypatch)
+    # the recording itself, and the delete_episodes edit once its logs were written back
+    attach(deleted, sim_dataset.root, workdir)
+    pushed = {
+        sim_dataset.repo_id: (sim_dataset.root, [recorded_log(sim_dataset, 0), recorded_log(sim_dataset, 1)]),
+        "local/deleted": (deleted, [recorded_log(sim_dataset, 1)]),
+    }
+    for index, (repo_id, (root, origins)) in enumerate(pushed.items()):
+        LeRobotDataset(repo_id, root=root).push_to_hub()
+        downloaded = workdir / f"downloaded_{index}"
+        dataset = LeRobotDataset(repo_id, root=downloaded)
+        assert dataset.num_episodes == len(origins)
+        check_fitted_on_own_logs(downloaded, repo_id, origins, workdir / f"downloaded_{index}_bspline")
