@@ -10,6 +10,7 @@ BENCHMARKS: dict[str, str] = {
     "fit": "lerobot_ff.benchmarks.fit",
     "fuzz": "lerobot_ff.benchmarks.fuzz",
     "sim": "lerobot_ff.benchmarks.sim",
+    "telemetry": "lerobot_ff.benchmarks.telemetry",
 }
 
 
