@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_ff.contracts import POSE_KEYS, telemetry_path
+from lerobot_ff.contracts import POSE_KEYS, TELEMETRY_FRAME_FIELDS, telemetry_path
 
 APPLICATION_ID = "lerobot_ff_view"
 FRAME_TIMELINE = "frame"
@@ -68,13 +68,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def read_episode_telemetry(root: str | Path, episode: int) -> dict[str, np.ndarray] | None:
-    """The control-rate telemetry of one episode (docs/ARCHITECTURE.md's arrays), None if the dataset
-    has none. The only place ``view`` learns where a dataset keeps its telemetry."""
+    """The control-rate telemetry of one episode (docs/ARCHITECTURE.md's per-tick arrays; not the
+    per-frame identity), None if the dataset has none. The only place ``view`` learns where a
+    dataset keeps its telemetry."""
     path = telemetry_path(root, episode)
     if not path.is_file():
         return None
     with np.load(path) as log:
-        return {key: log[key] for key in log.files}
+        return {key: log[key] for key in log.files if key not in TELEMETRY_FRAME_FIELDS}
 
 
 @dataclass
