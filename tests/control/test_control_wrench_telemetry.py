@@ -117,6 +117,19 @@ def test_telemetry_chunks_and_ring(tmp_path):
         TelemetryLog(chunk_rows=10, max_rows=5)
 
 
+def test_telemetry_tail_since_a_time():
+    """``arrays(since=t)``: the rows from t on (also across and within chunks), on the same shift."""
+    log = TelemetryLog(chunk_rows=10)
+    for k in range(25):
+        row(log, k)
+    for first in (0, 9, 10, 17, 24):
+        tail = log.arrays(t0=0.01, since=0.002 * first - 1e-9)
+        np.testing.assert_array_equal(tail["x"][:, 0], np.arange(first, 25))
+        np.testing.assert_allclose(tail["t"], 0.002 * np.arange(first, 25) - 0.01)
+        assert all(len(values) == 25 - first for values in tail.values())
+    assert len(log.arrays(since=1.0)["t"]) == 0
+
+
 def test_telemetry_keeps_each_vector_field_apart():
     log = TelemetryLog(chunk_rows=4)
     names = ("x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command")
