@@ -70,7 +70,11 @@ class EpisodeLogs:
         self.root, self.fps = source.root, source.fps
         self.pose_columns = [source.action_names.index(key) for key in POSE_KEYS]
         # every episode must have its log: asked for, a ur_ff recording, or folders to search
-        self.required = required or source.info.get("robot_type") == UR_FF_ROBOT_TYPE or bool(folders)
+        recorded_by_ur_ff = source.info.get("robot_type") == UR_FF_ROBOT_TYPE
+        self.required = required or recorded_by_ur_ff or bool(folders)
+        self._missing = (
+            "and the dataset was recorded by ur_ff" if recorded_by_ur_ff else "and one was asked for"
+        )
         backup = in_place_backup(source.root)
         self.folders = folders + ([backup] if backup is not None and backup not in folders else [])
         self._by_identity: dict[str, list[Path]] = {}  # identity key -> logs with frame_action
@@ -137,7 +141,7 @@ class EpisodeLogs:
                 refused=f"{len(found)} different logs in {searched} match it: "
                 + ", ".join(str(path) for path in found)
             )
-        refused = refused or f"no control-rate log ({own} is missing, and the dataset was recorded by ur_ff)"
+        refused = refused or f"no control-rate log ({own} is missing, {self._missing})"
         return LogMatch(refused=refused + (f"; none in {searched} matches it" if self.folders else ""))
 
 

@@ -103,3 +103,22 @@ def test_a_folder_without_the_episodes_log_is_refused(make_dataset, tmp_path):
     edited = make_dataset("edited", [actions[1]])
     with pytest.raises(DatasetConversionError, match=r"episode 0: .*none in .* matches it"):
         convert_dataset(REPO_ID, edited, tmp_path / "out", telemetry_from=[source])
+
+
+def test_telemetry_writes_an_edited_datasets_own_logs_back_or_nothing(make_dataset, tmp_path):
+    from lerobot_ff.datasets.attach import attach_telemetry
+
+    source, actions = two_episodes(make_dataset)
+    edited = make_dataset("edited", [actions[1], actions[0]])  # merged in the other order
+    assert attach_telemetry(edited, [source]) == {0: telemetry_path(source, 1), 1: telemetry_path(source, 0)}
+    for index, origin in ((0, 1), (1, 0)):
+        assert telemetry_path(edited, index).read_bytes() == telemetry_path(source, origin).read_bytes()
+    swap_logs(edited)  # its own files now each the other's: refused, and found again in the source
+    attach_telemetry(edited, [source])
+    assert telemetry_path(edited, 0).read_bytes() == telemetry_path(source, 1).read_bytes()
+    alone = make_dataset("alone", [actions[1]])
+    with pytest.raises(
+        DatasetConversionError, match=r"episode 0: no control-rate log .* and one was asked for"
+    ):
+        attach_telemetry(alone)
+    assert not (alone / "meta" / "ff_telemetry").exists()
