@@ -17,8 +17,11 @@ def read_provenance(root: str | Path) -> dict | None:
 
     Keys: ``action_space`` ("bspline"), ``degree`` (3), ``knot_spacing_s`` (s), ``lookahead``
     (knots), ``source_repo_id``, ``source_root``, ``fit_source`` ("telemetry", "actions" or
-    "mixed"), ``smoothing``, and ``episodes``: ``{"<index>": {"fit_source", "rms", "max_abs"}}``
-    with per-dimension fit residuals in the action's units (m, rad).
+    "mixed"), ``smoothing``, and ``episodes``: ``{"<index>": {"fit_source", "rms", "max_abs", ...}}``
+    with per-dimension fit residuals in the action's units (m, rad); an episode fitted on a log has
+    ``telemetry_log`` (the file it was found as) and ``telemetry_identity`` ("frames": its recorded
+    frames matched; "reference": an older log, its reference matched the actions), one whose log was
+    refused (``telemetry_mismatch="actions"``) has ``telemetry_refused`` (why).
 
     Raises:
         FileNotFoundError: ``root`` holds no ``meta/info.json``.
