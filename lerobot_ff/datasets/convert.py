@@ -110,10 +110,11 @@ def convert_dataset(
         DatasetConversionError: before writing anything, listing what is wrong: missing or
             unnamed action feature, NaN/inf actions (episode and frame), episodes shorter than
             the spline needs, non-uniform timestamps, a corrupt or inconsistent file (info.json,
-            data or meta/episodes parquet, stats.json, a telemetry .npz), an output that exists
-            (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0; and
-            (unless ``telemetry_mismatch="actions"``) an episode whose log is another episode's,
-            or a ``ur_ff`` recording's episode without a log (``telemetry_from`` is searched too).
+            data or meta/episodes parquet, stats.json, a telemetry .npz, the provenance sidecar), an
+            output that exists (without ``overwrite``) or overlaps the source, ``smoothing`` not
+            finite and > 0; and (unless ``telemetry_mismatch="actions"``) an episode whose log is
+            another episode's, or a ``ur_ff`` recording's episode without a log (``telemetry_from``
+            is searched too).
     """
     from lerobot.utils.constants import HF_LEROBOT_HOME
     from tqdm import tqdm
@@ -122,6 +123,7 @@ def convert_dataset(
     from lerobot_ff.datasets.episode_fit import fit_episode
     from lerobot_ff.datasets.errors import DatasetConversionError
     from lerobot_ff.datasets.log_match import EpisodeLogs
+    from lerobot_ff.datasets.provenance import read_provenance
     from lerobot_ff.datasets.source import load_source
     from lerobot_ff.datasets.writer import write_converted
 
@@ -144,6 +146,10 @@ def convert_dataset(
         )
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)
+    try:  # how ur_ff recorded the source: kept beside the new action space
+        recorded = read_provenance(root) or {}
+    except ValueError as error:
+        raise DatasetConversionError(f"cannot convert the dataset at {root}: {error}") from error
     h = 1.0 / source.fps
     logs = EpisodeLogs(source, [Path(folder) for folder in telemetry_from])
 
@@ -193,6 +199,7 @@ def convert_dataset(
             }
             for index, fit in fits.items()
         },
+        **({"recording": recorded["recording"]} if "recording" in recorded else {}),
     }
     used_logs = {index: match.path for index, match in found.items() if match.log is not None}
     write_converted(
