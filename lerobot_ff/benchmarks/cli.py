@@ -11,6 +11,7 @@ BENCHMARKS: dict[str, str] = {
     "fuzz": "lerobot_ff.benchmarks.fuzz",
     "seams": "lerobot_ff.benchmarks.seams",
     "sim": "lerobot_ff.benchmarks.sim",
+    "telemetry": "lerobot_ff.benchmarks.telemetry",
 }
 
 

@@ -22,6 +22,7 @@ from lerobot.datasets.utils import serialize_dict
 from tqdm import tqdm
 
 from lerobot_ff.contracts import write_provenance_file
+from lerobot_ff.datasets.log_match import place_logs
 from lerobot_ff.datasets.source import EPISODES_DIR, STATS_PATH, SourceDataset
 
 
@@ -44,7 +45,14 @@ def _action_column(table: pa.Table, labels: Mapping[int, np.ndarray]) -> pa.Arra
     values = pa.array(
         rows.astype(action_type.value_type.to_pandas_dtype()).reshape(-1), action_type.value_type
     )
-    return pa.FixedSizeListArray.from_arrays(values, rows.shape[1])
+    if pa.types.is_fixed_size_list(action_type):
+        return pa.FixedSizeListArray.from_arrays(values, rows.shape[1])
+    # lerobot-edit-dataset merge writes the column as a variable-size list of the same width
+    offsets = np.arange(0, len(values) + 1, rows.shape[1])
+    list_class = pa.LargeListArray if pa.types.is_large_list(action_type) else pa.ListArray
+    return list_class.from_arrays(
+        pa.array(offsets, pa.int64() if list_class is pa.LargeListArray else pa.int32()), values
+    )
 
 
 def _rewrite_data_file(source: Path, target: Path, labels: Mapping[int, np.ndarray]) -> None:
@@ -85,9 +93,17 @@ def _move_into_place(staging: Path, output_root: Path) -> None:
 
 
 def write_converted(
-    source: SourceDataset, output_root: Path, labels: Mapping[int, np.ndarray], provenance: dict
+    source: SourceDataset,
+    output_root: Path,
+    labels: Mapping[int, np.ndarray],
+    provenance: dict,
+    logs: Mapping[int, Path] | None = None,
 ) -> None:
     """Write ``source`` with its actions replaced by ``labels`` (episode index -> ``(N, D)``) to ``output_root``.
+
+    With ``logs`` (episode index -> the control-rate log it was fitted on) the output's
+    ``meta/ff_telemetry`` holds exactly those logs, each under its episode's index, whatever the
+    source's folder held (another episode's log, after an edit, is not carried on).
 
     Recomputes the action statistics (``meta/stats.json`` and the per-episode ``stats/action/*``
     columns of ``meta/episodes``) and stores ``provenance`` in ``meta/lerobot_ff.json``
@@ -99,6 +115,8 @@ def write_converted(
     feature = source.info["features"]["action"]
     try:
         shutil.copytree(source.root, staging)
+        if logs is not None:
+            place_logs(staging, logs)
         for relative in tqdm(source.data_files, desc="Writing spline actions", unit="file"):
             _rewrite_data_file(source.root / relative, staging / relative, labels)
 
