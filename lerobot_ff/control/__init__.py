@@ -4,7 +4,14 @@ Imports no LeRobot; robot backends plug in through :mod:`lerobot_ff.control.driv
 
 from lerobot_ff.control.admittance import AdmittanceController, critical_damping, gain_matrix, pose_error
 from lerobot_ff.control.driver import Driver, DriverError, Gripper, RobotState
-from lerobot_ff.control.loop import ControlLoop, ControlLoopError, RealTimeRunner, TickResult, wait_until
+from lerobot_ff.control.loop import (
+    ControlLoop,
+    ControlLoopError,
+    LoopSnapshot,
+    RealTimeRunner,
+    TickResult,
+    wait_until,
+)
 from lerobot_ff.control.plant import PlantDriver, VelocityPlant
 from lerobot_ff.control.safety import (
     Limit,
@@ -33,6 +40,7 @@ __all__ = [
     "SafetyLimits",
     "SafetyStop",
     "TelemetryLog",
+    "LoopSnapshot",
     "TickResult",
     "VelocityPlant",
     "WrenchConditioner",

@@ -13,6 +13,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,6 +40,15 @@ def wait_until(deadline: float, spin_s: float = 0.0005) -> None:
         time.sleep(remaining - spin_s)
     while time.perf_counter() < deadline:
         time.sleep(0)  # releases the GIL while spinning
+
+
+class LoopSnapshot(NamedTuple):
+    """A consistent copy of what the control loop last measured (:meth:`ControlLoop.snapshot`)."""
+
+    tcp_pose: np.ndarray  # (6,) base frame, position m + rotation vector rad
+    tcp_twist: np.ndarray  # (6,) [v m/s; w rad/s], base frame
+    gripper_position: float  # measured gripper position in [0, 1]
+    reference_update_time: float | None  # s, driver clock: the reference's last update (None: none yet)
 
 
 @dataclass
@@ -160,10 +170,10 @@ class ControlLoop:
         with self.lock:
             self.gripper_target = min(max(float(position), 0.0), 1.0)
 
-    def snapshot(self) -> tuple[np.ndarray, np.ndarray, float, float | None]:
-        """Copies of (measured TCP pose (6,), twist (6,), gripper position, reference last update time)."""
+    def snapshot(self) -> LoopSnapshot:
+        """Copies of the measured TCP pose and twist, the gripper position and the reference's last update time."""
         with self.lock:
-            return (
+            return LoopSnapshot(
                 self._pose.copy(),
                 self._twist.copy(),
                 self.gripper_position,

@@ -13,23 +13,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from lerobot_ff.trajectory.so3 import rotation_matrix_floats
+
 # Payload hook: pose (6,) -> wrench (6,) the payload alone produces, in the sensor frame.
 PayloadModel = Callable[[np.ndarray], np.ndarray]
-
-
-def rotation_matrix(rotvec: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Rodrigues: ``out = exp([r]x)`` (3, 3) for a rotation vector r (3,) in rad, plain floats."""
-    rx, ry, rz = float(rotvec[0]), float(rotvec[1]), float(rotvec[2])
-    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if angle < 1e-9:
-        a, b = 1.0, 0.5  # sin(a)/a, (1 - cos a)/a^2 as a -> 0
-    else:
-        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / (angle * angle)
-    xx, yy, zz, xy, xz, yz = rx * rx, ry * ry, rz * rz, rx * ry, rx * rz, ry * rz
-    out[0, 0], out[0, 1], out[0, 2] = 1.0 - b * (yy + zz), -a * rz + b * xy, a * ry + b * xz
-    out[1, 0], out[1, 1], out[1, 2] = a * rz + b * xy, 1.0 - b * (xx + zz), -a * rx + b * yz
-    out[2, 0], out[2, 1], out[2, 2] = -a * ry + b * xz, a * rx + b * yz, 1.0 - b * (xx + yy)
-    return out
 
 
 def payload_gravity(
@@ -44,7 +31,7 @@ def payload_gravity(
     rotation = np.zeros((3, 3))
 
     def wrench(pose: np.ndarray) -> np.ndarray:
-        rotation_matrix(pose[3:], rotation)
+        rotation_matrix_floats(*pose[3:].tolist(), rotation)
         if frame == "tool":
             force = rotation.T @ weight
             return np.concatenate([force, np.cross(cog, force)])
@@ -150,7 +137,7 @@ class WrenchConditioner:
             return self.output
         raw -= self.bias
         if self.frame == "tool":
-            rotation = rotation_matrix(pose[3:], self._rotation)
+            rotation = rotation_matrix_floats(*pose[3:].tolist(), self._rotation)
             raw[:3] = rotation @ raw[:3]
             raw[3:] = rotation @ raw[3:]
         values = raw.tolist()

@@ -24,8 +24,8 @@ from lerobot_ff.contracts import check_pose
 from lerobot_ff.trajectory.bspline import StreamingBSpline
 from lerobot_ff.trajectory.finite_difference import StreamDifferentiator
 from lerobot_ff.trajectory.so3 import (
-    _closest_equivalent,
     angular_rates_floats,
+    closest_equivalent_floats,
     compose_rotvec_floats,
     rotvec_difference_floats,
 )
@@ -84,7 +84,7 @@ def _check_period(period_s: float) -> float:
 
 def _unwrap_against(pose: np.ndarray, previous: np.ndarray) -> np.ndarray:
     """``pose`` with its rotation vector replaced by the equivalent closest to ``previous``'s."""
-    pose[3:] = _closest_equivalent(*pose[3:].tolist(), *previous[3:].tolist())
+    pose[3:] = closest_equivalent_floats(*pose[3:].tolist(), *previous[3:].tolist())
     return pose
 
 
@@ -180,7 +180,7 @@ class FiniteDifferenceReference(_ReferenceBase):
         pose = self._previous + fraction * (self._target - self._previous)
         turn = (self._velocity[3:] * (fraction * self.period_s)).tolist()
         pose[3:] = compose_rotvec_floats(turn, self._previous[3:].tolist())
-        pose[3:] = _closest_equivalent(*pose[3:].tolist(), *self._target[3:].tolist())
+        pose[3:] = closest_equivalent_floats(*pose[3:].tolist(), *self._target[3:].tolist())
         return pose, self._velocity.copy(), np.zeros(6)
 
 

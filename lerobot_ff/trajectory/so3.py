@@ -1,8 +1,16 @@
 """SO(3) helpers for rotation vectors (axis * angle, rad), UR's orientation format.
 
-Batch functions use scipy's ``Rotation`` or vectorised numpy; single ``(3,)`` vectors take a
-plain-float path (quaternion / Rodrigues math, no ``Rotation`` object) because the control loop
-calls them at 500 Hz, where numpy's per-call overhead on tiny arrays dominates.
+Two sets of the same operations, on purpose:
+
+- the array API (:func:`rotvec_difference`, :func:`compose_rotvec`, :func:`closest_rotvec`,
+  :func:`rotation_matrix`, ...) validates its input (shape ``(..., 3)``, finite) and works over
+  leading axes with scipy's ``Rotation`` or vectorised numpy; use it everywhere by default;
+- the ``*_floats`` kernels (:func:`rotvec_difference_floats`, :func:`compose_rotvec_floats`,
+  :func:`closest_equivalent_floats`, :func:`angular_rates_floats`) take and return plain floats
+  and validate nothing. They are the hot path: the control loop and the references call them at
+  500 Hz, where numpy's per-call overhead on (3,) arrays costs more than the arithmetic. Use them
+  only where the caller has validated the input already (``contracts.check_pose``). The array API
+  sends single ``(3,)`` vectors through them too, so both sets give the same numbers.
 
 Conventions: ``R(r) = exp([r]x)``; angular velocity and acceleration are in the base frame
 (spatial), i.e. ``dR/dt = [w]x R``.
@@ -47,7 +55,7 @@ def _single(value, name: str) -> list[float] | None:
 # --- plain-float kernels for single vectors ------------------------------------------------
 
 
-def _closest_equivalent(rx: float, ry: float, rz: float, px: float, py: float, pz: float):
+def closest_equivalent_floats(rx: float, ry: float, rz: float, px: float, py: float, pz: float):
     """The equivalent of rotvec r (``r_hat * (|r| + 2 pi k)``) closest to p, as three floats."""
     angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
@@ -85,6 +93,20 @@ def _rotvec_from_quat(w: float, x: float, y: float, z: float):
     else:
         scale = angle / sin_half
     return x * scale, y * scale, z * scale
+
+
+def rotation_matrix_floats(rx: float, ry: float, rz: float, out: np.ndarray) -> np.ndarray:
+    """Rodrigues: ``out = exp([r]x)`` (3, 3) for a rotation vector r (rad), written into ``out``."""
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-9:
+        a, b = 1.0, 0.5  # sin(a)/a, (1 - cos a)/a^2 as a -> 0
+    else:
+        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / (angle * angle)
+    xx, yy, zz, xy, xz, yz = rx * rx, ry * ry, rz * rz, rx * ry, rx * rz, ry * rz
+    out[0, 0], out[0, 1], out[0, 2] = 1.0 - b * (yy + zz), -a * rz + b * xy, a * ry + b * xz
+    out[1, 0], out[1, 1], out[1, 2] = a * rz + b * xy, 1.0 - b * (xx + zz), -a * rx + b * yz
+    out[2, 0], out[2, 1], out[2, 2] = -a * ry + b * xz, a * rx + b * yz, 1.0 - b * (xx + yy)
+    return out
 
 
 def rotvec_difference_floats(a, b):
@@ -158,6 +180,15 @@ def _jacobian_coefficients_array(angle_sq: np.ndarray):
 # --- public API ------------------------------------------------------------------------------
 
 
+def rotation_matrix(rotvec, out: np.ndarray | None = None) -> np.ndarray:
+    """Rotation matrix (3, 3) of a rotation vector (3,) rad (Rodrigues, no scipy object per call);
+    written into ``out`` (3, 3) when given (no allocation: the wrench conditioner's 500 Hz path)."""
+    r = _single(rotvec, "rotvec")
+    if r is None:
+        raise ValueError(f"rotvec must have shape (3,) (rad), got {np.shape(rotvec)}")
+    return rotation_matrix_floats(r[0], r[1], r[2], np.empty((3, 3)) if out is None else out)
+
+
 def closest_rotvec(rotvec, reference) -> np.ndarray:
     """The rotation vector equivalent to ``rotvec`` (same rotation) closest to ``reference`` (rad).
 
@@ -168,7 +199,7 @@ def closest_rotvec(rotvec, reference) -> np.ndarray:
         raise ValueError(
             f"rotvec and reference must both have shape (3,), got {np.shape(rotvec)} and {np.shape(reference)}"
         )
-    return np.array(_closest_equivalent(*r, *p))
+    return np.array(closest_equivalent_floats(*r, *p))
 
 
 class RotvecUnwrapper:
@@ -213,7 +244,7 @@ def unwrap_rotvec(rotvecs) -> np.ndarray:
     px, py, pz = values[0]
     out_rows = [values[0]]
     for rx, ry, rz in values[1:]:
-        px, py, pz = _closest_equivalent(rx, ry, rz, px, py, pz)
+        px, py, pz = closest_equivalent_floats(rx, ry, rz, px, py, pz)
         out_rows.append((px, py, pz))
     out[:] = out_rows
     return out

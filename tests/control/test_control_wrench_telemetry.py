@@ -5,7 +5,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from lerobot_ff.control import TelemetryLog, WrenchConditioner, payload_gravity
-from lerobot_ff.control.wrench import rotation_matrix
 
 DT = 0.002
 
@@ -49,8 +48,6 @@ def test_tool_frame_wrench_is_rotated_to_base():
     out = WrenchConditioner(frame="tool")(tool, pose, DT)
     rotation = Rotation.from_rotvec(rotvec).as_matrix()
     np.testing.assert_allclose(out, np.concatenate([rotation @ tool[:3], rotation @ tool[3:]]), atol=1e-12)
-    np.testing.assert_allclose(rotation_matrix(rotvec, np.zeros((3, 3))), rotation, atol=1e-12)
-    np.testing.assert_allclose(rotation_matrix(np.zeros(3), np.zeros((3, 3))), np.eye(3))
 
 
 @pytest.mark.parametrize("frame", ["tool", "base"])

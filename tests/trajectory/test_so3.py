@@ -16,6 +16,7 @@ from lerobot_ff.trajectory import (
     rotvec_rate_to_angular_velocity,
     unwrap_rotvec,
 )
+from lerobot_ff.trajectory.so3 import rotation_matrix
 
 vec3 = arrays(np.float64, 3, elements=st.floats(-4.0, 4.0))
 small_vec3 = arrays(np.float64, 3, elements=st.floats(-1.0, 1.0))
@@ -168,3 +169,22 @@ def test_rotvec_unwrapper_keeps_a_stream_through_pi_continuous():
     )
     unwrap.reset()
     np.testing.assert_array_equal(unwrap(raw[-1]), raw[-1])
+
+
+@pytest.mark.parametrize(
+    "rotvec",
+    [np.zeros(3), np.array([1e-10, 0.0, 0.0]), np.array([0.3, -1.2, 2.5]), np.array([0.0, 0.0, np.pi])],
+)
+def test_rotation_matrix_matches_scipy_and_fills_out(rotvec):
+    expected = Rotation.from_rotvec(rotvec).as_matrix()
+    np.testing.assert_allclose(rotation_matrix(rotvec), expected, atol=1e-12)
+    out = np.zeros((3, 3))
+    assert rotation_matrix(list(rotvec), out) is out
+    np.testing.assert_allclose(out, expected, atol=1e-12)
+
+
+def test_rotation_matrix_refuses_what_is_not_one_rotation_vector():
+    with pytest.raises(ValueError, match="shape"):
+        rotation_matrix(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="non-finite"):
+        rotation_matrix([0.0, np.nan, 0.0])

@@ -2,26 +2,62 @@
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from dataclasses import dataclass, field
 
 from lerobot.cameras import CameraConfig
 from lerobot.robots.config import RobotConfig
 
+from lerobot_ff.control.loop import COMMAND_INTERFACES
 from lerobot_ff.control.safety import SafetyLimits
-from lerobot_ff.trajectory.reference import MODES
+from lerobot_ff.trajectory.reference import INTERPOLATIONS, MODES
 
 BACKENDS = ("rtde", "mujoco")
 GRIPPERS = ("none", "robotiq")
-COMMAND_INTERFACES = ("speedl", "servol")
-INTERPOLATIONS = ("hold", "linear")
+CELL_WORKSPACE_MIN_M = (-0.9, -0.9, 0.0)  # the cell's box (m), tighter than SafetyLimits' default
+CELL_WORKSPACE_MAX_M = (0.9, 0.9, 1.0)
+
+
+def _safety_limit_flags() -> type:
+    """A dataclass with one field per :class:`SafetyLimits` field, of the same type and default:
+    the flat ``--robot.<limit>`` flags (``--robot.max_linear_speed_mps=0.3``) with no copy of the
+    list. The workspace box takes the cell's defaults and lists, so YAML and the CLI read it as
+    ``[x, y, z]``."""
+    hints = typing.get_type_hints(SafetyLimits)
+    cell_box = {"workspace_min_m": CELL_WORKSPACE_MIN_M, "workspace_max_m": CELL_WORKSPACE_MAX_M}
+    flags = []
+    for limit in dataclasses.fields(SafetyLimits):
+        described = {"custom_args": {"help": f"SafetyLimits.{limit.name} (lerobot_ff.control.safety)"}}
+        if limit.name in cell_box:
+            box = cell_box[limit.name]
+            flag = field(default_factory=lambda box=box: list(box), metadata=described)
+            flags.append((limit.name, list[float], flag))
+        else:
+            flags.append((limit.name, hints[limit.name], field(default=limit.default, metadata=described)))
+    return dataclasses.make_dataclass("SafetyLimitFlags", flags, module=__name__)
+
+
+SafetyLimitFlags = _safety_limit_flags()
+
+
+def safety_limits(config: SafetyLimitFlags) -> SafetyLimits:
+    """The config's limits as :class:`SafetyLimits` (validates them)."""
+    values = {limit.name: getattr(config, limit.name) for limit in dataclasses.fields(SafetyLimits)}
+    values["workspace_min_m"] = tuple(values["workspace_min_m"])
+    values["workspace_max_m"] = tuple(values["workspace_max_m"])
+    return SafetyLimits(**values)
 
 
 @RobotConfig.register_subclass("ur_ff")
 @dataclass
-class UrFfConfig(RobotConfig):
+class UrFfConfig(RobotConfig, SafetyLimitFlags):
     """A Universal Robot (or its MuJoCo twin) under admittance control with feedforward.
 
-    Units: m, rad, s, N, N m, kg. Gains are per axis group: translation and rotation.
+    Units: m, rad, s, N, N m, kg. Gains are per axis group: translation and rotation. The safety
+    limits are :class:`SafetyLimitFlags`: every field of
+    :class:`lerobot_ff.control.safety.SafetyLimits`, with its default (the workspace box is the
+    cell's), as a flat flag (``--robot.max_linear_speed_mps``).
     """
 
     # Robot and backend
@@ -68,23 +104,6 @@ class UrFfConfig(RobotConfig):
         default_factory=dict
     )  # mujoco: name -> (width, height) px
     observe_twist: bool = False  # add x.vel .. rz.vel (measured TCP twist) to the observation
-
-    # Safety limits (lerobot_ff.control.safety.SafetyLimits, whose defaults these are; the workspace is the cell's)
-    workspace_min_m: list[float] = field(default_factory=lambda: [-0.9, -0.9, 0.0])
-    workspace_max_m: list[float] = field(default_factory=lambda: [0.9, 0.9, 1.0])
-    max_linear_speed_mps: float = SafetyLimits.max_linear_speed_mps
-    max_angular_speed_radps: float = SafetyLimits.max_angular_speed_radps
-    max_linear_accel_mps2: float = SafetyLimits.max_linear_accel_mps2
-    max_angular_accel_radps2: float = SafetyLimits.max_angular_accel_radps2
-    max_step_m: float = SafetyLimits.max_step_m
-    max_step_rad: float = SafetyLimits.max_step_rad
-    force_threshold_n: float | None = SafetyLimits.force_threshold_n
-    torque_threshold_nm: float | None = SafetyLimits.torque_threshold_nm
-    stale_timeout_s: float | None = SafetyLimits.stale_timeout_s
-    reference_error_m: float | None = (
-        SafetyLimits.reference_error_m
-    )  # SERL-style error clipping; defeats feedforward, off by default
-    reference_error_rad: float | None = SafetyLimits.reference_error_rad
 
     # Simulation (backend "mujoco")
     sim_realtime: bool = (

@@ -36,7 +36,6 @@ stock lerobot-record writes each episode's log into ``<dataset root>/meta/ff_tel
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Mapping
 from functools import cached_property
@@ -56,40 +55,21 @@ from lerobot_ff.control import (
     ControlLoopError,
     RealTimeRunner,
     SafetyLayer,
-    SafetyLimits,
     WrenchConditioner,
+    critical_damping,
 )
 from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
 from . import dataset_hooks
 from .actions import parse_action
-from .config_ur_ff import UrFfConfig
+from .config_ur_ff import UrFfConfig, safety_limits
 from .episodes import EpisodeTelemetry, idle_log
 
 logger = logging.getLogger(__name__)
 
 BIAS_TICKS = 25  # control ticks averaged into the wrench bias at connect (50 ms at 500 Hz)
 REST_WAIT_MARGIN_S = 0.05  # s of wall clock a disconnect waits beyond the reference's rest time
-
-
-def safety_limits(config: UrFfConfig) -> SafetyLimits:
-    """The config's limits as :class:`SafetyLimits` (validates them)."""
-    return SafetyLimits(
-        workspace_min_m=tuple(config.workspace_min_m),
-        workspace_max_m=tuple(config.workspace_max_m),
-        max_linear_speed_mps=config.max_linear_speed_mps,
-        max_angular_speed_radps=config.max_angular_speed_radps,
-        max_linear_accel_mps2=config.max_linear_accel_mps2,
-        max_angular_accel_radps2=config.max_angular_accel_radps2,
-        max_step_m=config.max_step_m,
-        max_step_rad=config.max_step_rad,
-        force_threshold_n=config.force_threshold_n,
-        torque_threshold_nm=config.torque_threshold_nm,
-        stale_timeout_s=config.stale_timeout_s,
-        reference_error_m=config.reference_error_m,
-        reference_error_rad=config.reference_error_rad,
-    )
 
 
 class UrFf(Robot):
@@ -261,15 +241,15 @@ class UrFf(Robot):
         )
 
     def _damping(self) -> np.ndarray:
-        """Diagonal damping; a group left None gets critical damping 2 sqrt(K M)."""
+        """Diagonal damping (6,); a group left None is critically damped (``critical_damping``)."""
         cfg = self.config
-        groups = []
-        for damping, stiffness, mass in (
-            (cfg.damping_translation, cfg.stiffness_translation, cfg.mass_translation),
-            (cfg.damping_rotation, cfg.stiffness_rotation, cfg.mass_rotation),
-        ):
-            groups.append(2.0 * math.sqrt(stiffness * mass) if damping is None else damping)
-        return np.repeat(groups, 3)
+        stiffness = np.repeat([cfg.stiffness_translation, cfg.stiffness_rotation], 3)
+        mass = np.repeat([cfg.mass_translation, cfg.mass_rotation], 3)
+        critical = np.diag(critical_damping(np.diag(stiffness), np.diag(mass)))
+        for axes, given in ((slice(0, 3), cfg.damping_translation), (slice(3, 6), cfg.damping_rotation)):
+            if given is not None:
+                critical[axes] = given
+        return critical
 
     @check_if_not_connected
     def disconnect(self) -> None:
@@ -342,13 +322,13 @@ class UrFf(Robot):
     def get_observation(self) -> dict:
         self._raise_if_failed()
         self.episodes.observed(self.driver.now())
-        pose, twist, gripper, _ = self.loop.snapshot()
-        pose = pose.copy()
+        measured = self.loop.snapshot()
+        pose = measured.tcp_pose
         pose[3:] = self._observed_rotvec(pose[3:])
         observation = dict(zip(POSE_KEYS, pose.tolist(), strict=True))
-        observation[GRIPPER_KEY] = float(gripper)
+        observation[GRIPPER_KEY] = float(measured.gripper_position)
         if self.config.observe_twist:
-            observation.update(zip(VELOCITY_KEYS, twist.tolist(), strict=True))
+            observation.update(zip(VELOCITY_KEYS, measured.tcp_twist.tolist(), strict=True))
         if self.config.backend == "mujoco":
             for name, size in self.config.sim_cameras.items():
                 observation[name] = self.driver.render(name, tuple(size))
@@ -369,7 +349,7 @@ class UrFf(Robot):
                 pose, gripper = self._last_pose, self._last_gripper
             else:
                 logger.info("%s: an all-zero pose before any action: holding the measured pose", self)
-                pose, gripper = self.loop.snapshot()[0], None
+                pose, gripper = self.loop.snapshot().tcp_pose, None
         accepted = {}
         if not stream:
             pose = self._update_pose_reference(self._clip_to_workspace(pose))

@@ -12,10 +12,10 @@ rotation about the joint axis. Angles in rad, lengths in m.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+from lerobot_ff.trajectory.so3 import rotation_matrix
 
 # (origin xyz in the parent link frame [m], unit axis in the child frame) for joint1..joint6.
 JOINT_ORIGINS_M = np.array(
@@ -61,16 +61,6 @@ LINK_COMS_M = np.array(
     ]
 )
 GRAVITY_M_S2 = 9.81  # along -z of the leader base frame (link0), the base standing upright
-
-
-def rotation_matrix(rotvec: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a rotation vector (3,) rad (Rodrigues; no scipy object per call)."""
-    rx, ry, rz = (float(v) for v in rotvec)
-    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-    k = np.array([[0.0, -rz, ry], [rz, 0.0, -rx], [-ry, rx, 0.0]])
-    if angle < 1e-12:
-        return np.eye(3) + k
-    return np.eye(3) + (math.sin(angle) / angle) * k + ((1.0 - math.cos(angle)) / angle**2) * (k @ k)
 
 
 def forward_kinematics(

@@ -15,8 +15,7 @@ import math
 import numpy as np
 
 from lerobot_ff.contracts import check_pose
-from lerobot_ff.teleoperators.omy_l100.kinematics import rotation_matrix
-from lerobot_ff.trajectory.so3 import compose_rotvec, rotvec_difference
+from lerobot_ff.trajectory.so3 import compose_rotvec, rotation_matrix, rotvec_difference
 
 TWO_PI = 2.0 * math.pi
 MIN_STROKE_M = 0.05  # shortest horizontal calibration stroke that gives a usable yaw

@@ -16,7 +16,6 @@ from lerobot_ff.teleoperators.omy_l100.kinematics import (
     JOINT_ORIGINS_M,
     forward_kinematics,
     handle_pose,
-    rotation_matrix,
 )
 from lerobot_ff.teleoperators.omy_l100.mapping import (
     check_engage,
@@ -29,6 +28,7 @@ from lerobot_ff.teleoperators.omy_l100.mapping import (
     trigger_fraction,
 )
 from lerobot_ff.teleoperators.omy_l100.stream import Decimator
+from lerobot_ff.trajectory.so3 import rotation_matrix
 
 RNG = np.random.default_rng(7)
 
@@ -86,13 +86,6 @@ def test_handle_pose_rotvec_and_bad_input():
         handle_pose(np.zeros(5))
     with pytest.raises(ValueError, match="6 finite joint angles"):
         handle_pose([0, 0, np.nan, 0, 0, 0])
-
-
-def test_rotation_matrix_matches_scipy():
-    for rotvec in [np.zeros(3), np.array([1e-9, 0, 0]), RNG.normal(size=3), np.array([0, 0, math.pi])]:
-        np.testing.assert_allclose(
-            rotation_matrix(rotvec), Rotation.from_rotvec(rotvec).as_matrix(), atol=1e-12
-        )
 
 
 def test_ticks_and_homing_offsets():
