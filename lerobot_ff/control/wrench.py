@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from lerobot_ff.trajectory.so3 import rotation_matrix_floats
+from lerobot_ff.trajectory.so3 import rotation_matrix
 
 # Payload hook: pose (6,) -> wrench (6,) the payload alone produces, in the sensor frame.
 PayloadModel = Callable[[np.ndarray], np.ndarray]
@@ -31,7 +31,7 @@ def payload_gravity(
     rotation = np.zeros((3, 3))
 
     def wrench(pose: np.ndarray) -> np.ndarray:
-        rotation_matrix_floats(*pose[3:].tolist(), rotation)
+        rotation_matrix(pose[3:], rotation)
         if frame == "tool":
             force = rotation.T @ weight
             return np.concatenate([force, np.cross(cog, force)])
@@ -137,7 +137,7 @@ class WrenchConditioner:
             return self.output
         raw -= self.bias
         if self.frame == "tool":
-            rotation = rotation_matrix_floats(*pose[3:].tolist(), self._rotation)
+            rotation = rotation_matrix(pose[3:], self._rotation)
             raw[:3] = rotation @ raw[:3]
             raw[3:] = rotation @ raw[3:]
         values = raw.tolist()

@@ -3,8 +3,9 @@
 Two sets of the same operations, on purpose:
 
 - the array API (:func:`rotvec_difference`, :func:`compose_rotvec`, :func:`closest_rotvec`,
-  :func:`rotation_matrix`, ...) validates its input (shape ``(..., 3)``, finite) and works over
-  leading axes with scipy's ``Rotation`` or vectorised numpy; use it everywhere by default;
+  ...) validates its input (shape ``(..., 3)``, finite) and works over leading axes with scipy's
+  ``Rotation`` or vectorised numpy; use it everywhere by default (:func:`rotation_matrix`, the
+  project's one Rodrigues, takes one vector);
 - the ``*_floats`` kernels (:func:`rotvec_difference_floats`, :func:`compose_rotvec_floats`,
   :func:`closest_equivalent_floats`, :func:`angular_rates_floats`) take and return plain floats
   and validate nothing. They are the hot path: the control loop and the references call them at
@@ -95,20 +96,6 @@ def _rotvec_from_quat(w: float, x: float, y: float, z: float):
     return x * scale, y * scale, z * scale
 
 
-def rotation_matrix_floats(rx: float, ry: float, rz: float, out: np.ndarray) -> np.ndarray:
-    """Rodrigues: ``out = exp([r]x)`` (3, 3) for a rotation vector r (rad), written into ``out``."""
-    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if angle < 1e-9:
-        a, b = 1.0, 0.5  # sin(a)/a, (1 - cos a)/a^2 as a -> 0
-    else:
-        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / (angle * angle)
-    xx, yy, zz, xy, xz, yz = rx * rx, ry * ry, rz * rz, rx * ry, rx * rz, ry * rz
-    out[0, 0], out[0, 1], out[0, 2] = 1.0 - b * (yy + zz), -a * rz + b * xy, a * ry + b * xz
-    out[1, 0], out[1, 1], out[1, 2] = a * rz + b * xy, 1.0 - b * (xx + zz), -a * rx + b * yz
-    out[2, 0], out[2, 1], out[2, 2] = -a * ry + b * xz, a * rx + b * yz, 1.0 - b * (xx + yy)
-    return out
-
-
 def rotvec_difference_floats(a, b):
     """Rotation vector of R(a) R(b)^T for sequences of three floats (rad), as three floats; no validation (500 Hz hot path)."""
     aw, ax, ay, az = _quat_from_rotvec(a[0], a[1], a[2])
@@ -181,12 +168,24 @@ def _jacobian_coefficients_array(angle_sq: np.ndarray):
 
 
 def rotation_matrix(rotvec, out: np.ndarray | None = None) -> np.ndarray:
-    """Rotation matrix (3, 3) of a rotation vector (3,) rad (Rodrigues, no scipy object per call);
-    written into ``out`` (3, 3) when given (no allocation: the wrench conditioner's 500 Hz path)."""
+    """Rotation matrix (3, 3) of a rotation vector (3,) rad: Rodrigues' ``I + sin(a) K + (1 - cos a) K^2``
+    with ``K = [r / a]x`` and ``a = |r|``, no scipy object per call; written into ``out`` (3, 3) when
+    given. The one Rodrigues of the project (wrench frames, the leader's kinematics, the scripted
+    operator's geometry)."""
     r = _single(rotvec, "rotvec")
     if r is None:
         raise ValueError(f"rotvec must have shape (3,) (rad), got {np.shape(rotvec)}")
-    return rotation_matrix_floats(r[0], r[1], r[2], np.empty((3, 3)) if out is None else out)
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        matrix = np.eye(3)
+    else:
+        k = np.asarray(r, dtype=float) / angle
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        matrix = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+    if out is None:
+        return matrix
+    out[...] = matrix
+    return out
 
 
 def closest_rotvec(rotvec, reference) -> np.ndarray:

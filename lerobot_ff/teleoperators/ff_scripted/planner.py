@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_ff.sim.scene import HoleGeometry
-from lerobot_ff.trajectory.so3 import compose_rotvec, rotvec_difference
+from lerobot_ff.trajectory.so3 import compose_rotvec, rotation_matrix, rotvec_difference
 
 PATH_SAMPLES = 33  # points along a straight move checked against the fixture's footprint
 
@@ -92,7 +92,7 @@ def square_yaw(yaw: float) -> float:
 def face_yaw(rotvec: np.ndarray) -> float:
     """rad in [-pi/4, pi/4]: heading of the side faces of a cube lying on any face, from its rotation
     vector: of its x axis, or of its y axis when the x axis points up or down (the cube rolled)."""
-    rotation = _rotation(rotvec)
+    rotation = rotation_matrix(rotvec)
     if abs(rotation[2, 0]) < math.sqrt(0.5):
         return square_yaw(yaw_of(rotvec))
     return square_yaw(math.atan2(rotation[1, 1], rotation[0, 1]))
@@ -383,7 +383,7 @@ class PhaseMachine:
         cube = np.array(
             [self.hole.centre[0], self.hole.centre[1], self.hole.top_z + gap + self.hole.cube_half]
         )
-        return np.concatenate([cube - _rotation(rotvec) @ self._grasp_offset, rotvec])
+        return np.concatenate([cube - rotation_matrix(rotvec) @ self._grasp_offset, rotvec])
 
     def _hole_error(self, seen: Perception) -> np.ndarray:
         """(dx m, dy m, dyaw rad): how far the cube must still move to sit square over the hole."""
@@ -396,7 +396,7 @@ class PhaseMachine:
         )
 
     def _cube_in_tool(self, seen: Perception) -> np.ndarray:
-        return _rotation(seen.tcp_pose[3:]).T @ (seen.cube_pose[:3] - seen.tcp_pose[:3])
+        return rotation_matrix(seen.tcp_pose[3:]).T @ (seen.cube_pose[:3] - seen.tcp_pose[:3])
 
     def _holding(self, seen: Perception) -> bool:
         slipped = float(np.linalg.norm(self._cube_in_tool(seen) - self._grasp_offset))
@@ -407,13 +407,3 @@ class PhaseMachine:
         if self._goal is None:
             return False
         return float(np.linalg.norm(self._grasp_pose(seen)[:2] - self._goal[:2])) > 0.005
-
-
-def _rotation(rotvec: np.ndarray) -> np.ndarray:
-    """3x3 rotation matrix of a rotation vector (Rodrigues)."""
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.eye(3)
-    k = np.asarray(rotvec, dtype=float) / angle
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
