@@ -1,5 +1,6 @@
-"""Test-wide settings: offline hub, headless MuJoCo."""
+"""Test-wide settings (offline hub, headless MuJoCo) and the fixtures more than one folder uses."""
 
+import itertools
 import os
 
 import pytest
@@ -8,6 +9,8 @@ os.environ["HF_HUB_OFFLINE"] = "1"
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("WANDB_MODE", "disabled")
 
+_hosts = itertools.count(1)
+
 
 @pytest.fixture(scope="session")
 def sim_dataset(tmp_path_factory):
@@ -15,3 +18,19 @@ def sim_dataset(tmp_path_factory):
     from tests.sim_dataset import record_sim_dataset
 
     return record_sim_dataset(tmp_path_factory.mktemp("sim_dataset"))
+
+
+@pytest.fixture
+def fake_ur(monkeypatch):
+    """A FakeUR (tests/robots/fake_rtde.py) at a fresh address, its TCP at ``fake_rtde.START_POSE``;
+    the fake ur_rtde pair is patched into the installed ``rtde_control``/``rtde_receive``, so the
+    driver's lazily imported ur_rtde classes talk to it."""
+    rtde_control = pytest.importorskip("rtde_control")
+    rtde_receive = pytest.importorskip("rtde_receive")
+    from tests.robots.fake_rtde import ROBOTS, FakeUR, RTDEControlInterface, RTDEReceiveInterface
+
+    monkeypatch.setattr(rtde_control, "RTDEControlInterface", RTDEControlInterface)
+    monkeypatch.setattr(rtde_receive, "RTDEReceiveInterface", RTDEReceiveInterface)
+    robot = FakeUR(f"10.0.0.{next(_hosts)}")
+    yield robot
+    ROBOTS.pop(robot.hostname, None)

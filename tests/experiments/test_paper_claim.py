@@ -7,9 +7,8 @@ mean time, both succeeding at least 90 % of the time, without pressing harder on
 acceleration feedforward tracks best of all during the transfer phase.
 
 Cost: 4 controllers x 20 seeds of about 7-10 s simulated each; lock-step runs at about 8-10x real
-time on a shared 2-core machine (0.6-0.9 s per episode), so the test takes about 1 min. One
-process: on this machine two worker processes were slower (each spawns and imports LeRobot, and
-the cores are shared).
+time on a 2-core machine (0.6-0.9 s per episode), so the test takes about 1 min. One process:
+on two cores, two worker processes were slower (each spawns and imports LeRobot).
 
 Measured (docs/EXPERIMENTS.md has the table): finite difference 6.80 s vs baseline 9.63 s (0.71),
 100 % success each, force peak 10.1 N vs 16.0 N, transfer RMS 0.15 mm for spline + acceleration.

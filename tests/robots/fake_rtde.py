@@ -2,7 +2,7 @@
 
 ``RTDEControlInterface`` / ``RTDEReceiveInterface`` have ur_rtde 1.6's method names, positional
 argument counts and return types (checked against the installed extension in
-``test_fake_rtde.py``). Both talk to a :class:`FakeUR` registered under the hostname, whose TCP
+``tests/robots/test_ur_ff_robot.py::test_fake_matches_ur_rtde_signatures``). Both talk to a :class:`FakeUR` registered under the hostname, whose TCP
 follows speedL/servoL through :class:`lerobot_ff.control.plant.VelocityPlant`; ``waitPeriod``
 advances it by one period and paces to the wall clock, like the real controller.
 """
@@ -19,12 +19,13 @@ from lerobot_ff.control.loop import wait_until
 from lerobot_ff.control.plant import VelocityPlant
 
 ROBOTS: dict[str, FakeUR] = {}
+START_POSE = (0.4, 0.0, 0.4, 0.0, 3.1, 0.0)  # a FakeUR's TCP pose at start unless given (m, rad)
 
 
 class FakeUR:
     """The simulated controller: plant, modes, and a record of every command."""
 
-    def __init__(self, hostname: str, pose=(0.4, 0.0, 0.4, 0.0, 3.1, 0.0), external_wrench=None):
+    def __init__(self, hostname: str, pose=START_POSE, external_wrench=None):
         self.hostname = hostname
         self.plant = VelocityPlant(pose=pose, bandwidth_hz=40.0, external_wrench=external_wrench)
         self.lock = threading.Lock()

@@ -9,9 +9,9 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
-from lerobot_ff.contracts import telemetry_path
-from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig, dataset_hooks
-from lerobot_ff.robots.ur_ff.ur_ff import POSE_KEYS
+from lerobot_ff.contracts import POSE_KEYS, telemetry_path
+from lerobot_ff.robots.ur_ff import UrFf, dataset_hooks
+from tests.helpers.robots import pose_of, sim_robot
 
 pytest.importorskip("mujoco")
 
@@ -24,9 +24,9 @@ RESET_RISE_M = 0.001  # per reset frame
 TASK = "insert the cube"
 
 
-def make_robot(tmp_path, **overrides) -> UrFf:
-    settings = {"backend": "mujoco", "sim_seed": 0, "action_fps": FPS, "sim_cameras": {}, **overrides}
-    return UrFf(UrFfConfig(calibration_dir=tmp_path / "calibration", **settings))
+def recording_robot(tmp_path, **overrides) -> UrFf:
+    settings = {"action_fps": FPS, "sim_cameras": {}, **overrides}
+    return sim_robot(calibration_dir=tmp_path / "calibration", **settings)
 
 
 def create_dataset(robot: UrFf, root, streaming_encoding: bool = False) -> LeRobotDataset:
@@ -43,10 +43,6 @@ def create_dataset(robot: UrFf, root, streaming_encoding: bool = False) -> LeRob
         robot_type=robot.name,
         streaming_encoding=streaming_encoding,
     )
-
-
-def pose_of(observation) -> np.ndarray:
-    return np.array([observation[key] for key in POSE_KEYS])
 
 
 class Recorder:
@@ -104,7 +100,7 @@ def assert_covers_exactly(log, times: list[float]) -> None:
 
 
 def test_one_log_per_episode_covering_its_frames_not_the_reset(tmp_path):
-    robot = make_robot(tmp_path)
+    robot = recording_robot(tmp_path)
     robot.connect()
     try:
         dataset = create_dataset(robot, tmp_path / "dataset")
@@ -130,7 +126,7 @@ def test_one_log_per_episode_covering_its_frames_not_the_reset(tmp_path):
 
 
 def test_re_recorded_episode_keeps_the_numbering(tmp_path):
-    robot = make_robot(tmp_path)
+    robot = recording_robot(tmp_path)
     robot.connect()
     try:
         dataset = create_dataset(robot, tmp_path / "dataset")
@@ -155,7 +151,7 @@ def test_re_recorded_episode_keeps_the_numbering(tmp_path):
 @pytest.mark.parametrize("cameras", [{}, {"front": (32, 24)}], ids=["no_cameras", "streamed_camera"])
 def test_back_to_back_episodes_with_streaming_encoding(tmp_path, cameras):
     """No reset period and nothing slow in save_episode: episodes follow each other without a pause."""
-    robot = make_robot(tmp_path, sim_cameras=cameras)
+    robot = recording_robot(tmp_path, sim_cameras=cameras)
     robot.connect()
     try:
         dataset = create_dataset(robot, tmp_path / "dataset", streaming_encoding=True)
@@ -173,7 +169,7 @@ def test_back_to_back_episodes_with_streaming_encoding(tmp_path, cameras):
 
 
 def test_telemetry_dir_overrides_the_dataset_folder(tmp_path):
-    robot = make_robot(tmp_path, telemetry_dir=str(tmp_path / "elsewhere"))
+    robot = recording_robot(tmp_path, telemetry_dir=str(tmp_path / "elsewhere"))
     robot.connect()
     try:
         dataset = create_dataset(robot, tmp_path / "dataset")
@@ -189,7 +185,7 @@ def test_telemetry_dir_overrides_the_dataset_folder(tmp_path):
 def test_dataset_errors_pass_through_and_robot_failures_do_not_break_the_dataset(tmp_path, caplog):
     blocked = tmp_path / "blocked"
     blocked.write_text("a file where the telemetry folder should be")
-    robot = make_robot(tmp_path, telemetry_dir=str(blocked / "ff_telemetry"))
+    robot = recording_robot(tmp_path, telemetry_dir=str(blocked / "ff_telemetry"))
     robot.connect()
     try:
         dataset = create_dataset(robot, tmp_path / "dataset")
@@ -209,8 +205,8 @@ def test_dataset_errors_pass_through_and_robot_failures_do_not_break_the_dataset
 
 
 def test_hooks_install_once_and_robots_stop_listening_on_disconnect(tmp_path):
-    first = make_robot(tmp_path, telemetry_dir=str(tmp_path / "first"))
-    second = make_robot(tmp_path, telemetry_dir=str(tmp_path / "second"))
+    first = recording_robot(tmp_path, telemetry_dir=str(tmp_path / "first"))
+    second = recording_robot(tmp_path, telemetry_dir=str(tmp_path / "second"))
     first.connect()
     second.connect()
     dataset_hooks.install()

@@ -5,8 +5,8 @@ import time
 import numpy as np
 import pytest
 
+from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
-from lerobot_ff.robots.ur_ff.ur_ff import GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.trajectory.so3 import rotvec_difference
 
 pytest.importorskip("mujoco")

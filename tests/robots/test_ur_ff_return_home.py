@@ -11,8 +11,8 @@ from lerobot.rollout.robot_wrapper import ThreadSafeRobot
 from lerobot.rollout.strategies.base import BaseStrategy
 from scipy.spatial.transform import Rotation
 
-from lerobot_ff.robots.ur_ff.ur_ff import POSE_KEYS
-from tests.robots.test_ur_ff_robot import make_robot
+from lerobot_ff.contracts import POSE_KEYS
+from tests.helpers.robots import rtde_robot
 
 RETURN_S, RETURN_HZ = 3.0, 50  # lerobot-rollout's teardown defaults
 COALESCING = "arrive faster than action_fps"
@@ -33,7 +33,7 @@ COALESCING = "arrive faster than action_fps"
 def test_lerobot_rollout_teardown_brings_ur_ff_home(
     fake_ur, tmp_path, caplog, mode, fps, feedforward_ratio, tolerance_m
 ):
-    robot = make_robot(fake_ur, tmp_path, reference_mode=mode, action_fps=fps)
+    robot = rtde_robot(fake_ur, tmp_path, reference_mode=mode, action_fps=fps)
     robot.connect()
     # Home as lerobot-rollout captured it at connect (every *.pos key); the tool is 10 cm and
     # 0.1 rad away from it now.

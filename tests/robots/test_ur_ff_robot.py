@@ -17,29 +17,13 @@ from lerobot.robots.utils import make_robot_from_config
 from lerobot.utils.errors import DeviceNotConnectedError
 from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
-from lerobot_ff.contracts import telemetry_path
+from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS, telemetry_path
 from lerobot_ff.control import ControlLoopError, DriverError, Limit
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
-from lerobot_ff.robots.ur_ff.ur_ff import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS
+from tests.helpers.robots import pose_action, pose_of, rtde_robot, wait_for
 from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
 
 FPS = 30.0
-
-
-def make_robot(fake_ur, tmp_path, **overrides) -> UrFf:
-    overrides.setdefault("telemetry_dir", str(tmp_path / "meta" / "ff_telemetry"))
-    return UrFf(UrFfConfig(robot_ip=fake_ur.hostname, calibration_dir=tmp_path / "calibration", **overrides))
-
-
-def pose_of(observation):
-    return np.array([observation[key] for key in POSE_KEYS])
-
-
-def action(pose, gripper=None):
-    out = dict(zip(POSE_KEYS, np.asarray(pose, float).tolist(), strict=True))
-    if gripper is not None:
-        out[GRIPPER_KEY] = gripper
-    return out
 
 
 def send_ramp(robot, start, velocity, seconds, fps=FPS):
@@ -48,17 +32,10 @@ def send_ramp(robot, start, velocity, seconds, fps=FPS):
     for k in range(1, int(seconds * fps) + 1):
         target = start.copy()
         target[:3] += np.asarray(velocity) * k / fps
-        robot.send_action(action(target))
+        robot.send_action(pose_action(target))
         next_time += 1 / fps
         time.sleep(max(0.0, next_time - time.perf_counter()))
     return target
-
-
-def wait_for(condition, timeout_s=5.0):
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        time.sleep(0.005)
 
 
 def real_signature(cls, name):
@@ -102,7 +79,7 @@ def test_registered_and_features(fake_ur, tmp_path):
     assert list(robot.observation_features) == [*POSE_KEYS, GRIPPER_KEY, *VELOCITY_KEYS]
     assert all(key.endswith((".pos", ".vel")) for key in robot.observation_features)
     with pytest.raises(DeviceNotConnectedError):
-        robot.send_action(action(np.zeros(6)))
+        robot.send_action(pose_action(np.zeros(6)))
 
 
 @pytest.mark.parametrize(
@@ -124,7 +101,7 @@ def test_bad_config_is_rejected(tmp_path, overrides, message):
 
 
 def test_connect_configures_and_observes(fake_ur, tmp_path):
-    robot = make_robot(
+    robot = rtde_robot(
         fake_ur, tmp_path, payload_mass_kg=1.1, payload_cog_m=[0.0, 0.0, 0.06], observe_twist=True
     )
     robot.connect()
@@ -145,7 +122,7 @@ def test_connect_configures_and_observes(fake_ur, tmp_path):
 
 
 def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path):
-    robot = make_robot(fake_ur, tmp_path, reference_mode="finite_difference", interpolation="linear")
+    robot = rtde_robot(fake_ur, tmp_path, reference_mode="finite_difference", interpolation="linear")
     robot.connect()
     try:
         start = pose_of(robot.get_observation())
@@ -160,29 +137,29 @@ def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path):
 
 
 def test_action_validation(fake_ur, tmp_path):
-    robot = make_robot(fake_ur, tmp_path, workspace_max_m=[0.6, 0.6, 0.6])
+    robot = rtde_robot(fake_ur, tmp_path, workspace_max_m=[0.6, 0.6, 0.6])
     robot.connect()
     try:
         home = pose_of(robot.get_observation())
         with pytest.raises(ValueError, match=r"missing \['rz.pos'\]"):
             robot.send_action({key: 0.1 for key in POSE_KEYS[:5]})
         with pytest.raises(ValueError, match="unknown action keys"):
-            robot.send_action({**action(home), "torque": 1.0})
+            robot.send_action({**pose_action(home), "torque": 1.0})
         with pytest.raises(ValueError, match=r"action\['y.pos'\] is nan; it must be finite"):
-            robot.send_action({**action(home), "y.pos": float("nan")})
+            robot.send_action({**pose_action(home), "y.pos": float("nan")})
         with pytest.raises(ValueError, match="must be a real number, got str"):
-            robot.send_action({**action(home), "x.pos": "far"})
+            robot.send_action({**pose_action(home), "x.pos": "far"})
         assert robot.loop.reference.last_update_time is None  # nothing reached the reference
         # lerobot-rollout's return-home sends the observation's *.pos keys: extra keys are ignored
-        accepted = robot.send_action({**action(home, 0.3), "elbow.pos": 1.0, "x.vel": 0.0})
+        accepted = robot.send_action({**pose_action(home, 0.3), "elbow.pos": 1.0, "x.vel": 0.0})
         np.testing.assert_allclose([accepted[key] for key in POSE_KEYS], home)
         assert accepted[GRIPPER_KEY] == 0.3
         far = home.copy()
         far[2] = 5.0
-        accepted = robot.send_action(action(far, gripper=1.5))
+        accepted = robot.send_action(pose_action(far, gripper=1.5))
         assert accepted["z.pos"] == 0.6 and accepted[GRIPPER_KEY] == 1.0
         # RTC zero padding: an all-zero pose repeats the previous action
-        assert robot.send_action(action(np.zeros(6), 0.0)) == accepted
+        assert robot.send_action(pose_action(np.zeros(6), 0.0)) == accepted
         assert not robot.runner.error
     finally:
         robot.disconnect()
@@ -190,13 +167,13 @@ def test_action_validation(fake_ur, tmp_path):
 
 @pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
 def test_all_zero_first_action_holds_the_measured_pose_in_real_time(fake_ur, tmp_path, mode):
-    robot = make_robot(fake_ur, tmp_path, reference_mode=mode)
+    robot = rtde_robot(fake_ur, tmp_path, reference_mode=mode)
     robot.connect()
     try:
         start = fake_ur.plant.pose.copy()
         accepted = None
         for _ in range(20):  # 0.67 s at 30 fps
-            accepted = robot.send_action(action(np.zeros(6), 0.0))
+            accepted = robot.send_action(pose_action(np.zeros(6), 0.0))
             time.sleep(1 / FPS)
         np.testing.assert_allclose(pose_of(accepted), start, atol=1e-6)
         assert GRIPPER_KEY not in accepted  # no gripper command either
@@ -208,7 +185,7 @@ def test_all_zero_first_action_holds_the_measured_pose_in_real_time(fake_ur, tmp
 
 
 def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
-    robot = make_robot(fake_ur, tmp_path, reference_mode="spline", spline_max_point_step=0.01)
+    robot = rtde_robot(fake_ur, tmp_path, reference_mode="spline", spline_max_point_step=0.01)
     robot.connect()
     try:
         start = pose_of(robot.get_observation())
@@ -217,13 +194,13 @@ def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
         assert spline.last_index == spline.lookahead - 1 + 15  # 15 actions, 15 control points
         jump = start.copy()
         jump[1] += 0.5
-        accepted = robot.send_action(action(jump))
+        accepted = robot.send_action(pose_action(jump))
         assert accepted["y.pos"] == pytest.approx(start[1] + 0.05 * 15 / FPS + 0.01)  # max_point_step
         # A burst faster than the knots: the newest point, not yet used by the curve, is replaced
         # (clipped against the point before it), so the points never run ahead of the knot grid.
         with caplog.at_level(logging.WARNING):
             for _ in range(10):
-                accepted = robot.send_action(action(jump))
+                accepted = robot.send_action(pose_action(jump))
                 np.testing.assert_array_equal(
                     [accepted[key] for key in POSE_KEYS], spline.point(spline.last_index)
                 )
@@ -240,7 +217,7 @@ def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
 
 def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
     timeout = 0.2
-    robot = make_robot(
+    robot = rtde_robot(
         fake_ur, tmp_path, reference_mode="stream", stale_timeout_s=timeout, stream_cutoff_hz=None
     )
     robot.connect()
@@ -259,7 +236,7 @@ def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
             last_feed = robot.now()
             robot.feed_stream(last_feed, sample, gripper=0.2)
             time.sleep(0.01)
-        assert robot.send_action(action(np.zeros(6), 0.7)) == {
+        assert robot.send_action(pose_action(np.zeros(6), 0.7)) == {
             GRIPPER_KEY: 0.7
         }  # pose ignored in stream mode
         assert fake_ur.plant.twist[0] > 0.02
@@ -291,7 +268,7 @@ def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
     ids=["command_false", "protective_stop", "emergency_stop", "dead_script", "dropped_connection"],
 )
 def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_path, fault, cause):
-    robot = make_robot(fake_ur, tmp_path)
+    robot = rtde_robot(fake_ur, tmp_path)
     robot.connect()
     robot.start_episode(0)
     start = pose_of(robot.get_observation())
@@ -299,7 +276,7 @@ def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_pa
     fault(fake_ur)
     wait_for(lambda: not robot.runner.running)
     with pytest.raises(ControlLoopError, match=cause):
-        robot.send_action(action(start))
+        robot.send_action(pose_action(start))
     with pytest.raises(ControlLoopError, match=cause):
         robot.get_observation()
     saved = tmp_path / "meta" / "ff_telemetry" / "episode_000000.npz"
@@ -317,7 +294,7 @@ def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_pa
 def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path):
     """The real control thread logs while a real dataset takes frames at 30 fps; a protective stop
     mid-episode saves the episode's log where save_episode would have."""
-    robot = make_robot(fake_ur, tmp_path, telemetry_dir=None)
+    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None)
     robot.connect()
     features = {
         **hw_to_dataset_features(robot.action_features, "action"),
@@ -330,7 +307,7 @@ def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_p
         next_time = time.perf_counter()
         for _ in range(10):
             observation = robot.get_observation()
-            sent = robot.send_action(action(pose_of(observation), 0.0))
+            sent = robot.send_action(pose_action(pose_of(observation), 0.0))
             dataset.add_frame(
                 {
                     **build_dataset_frame(features, observation, prefix="observation"),
@@ -358,7 +335,7 @@ def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_p
 
 
 def test_servol_interface(fake_ur, tmp_path):
-    robot = make_robot(
+    robot = rtde_robot(
         fake_ur, tmp_path, command_interface="servol", servo_lookahead_time_s=0.05, servo_gain=500.0
     )
     robot.connect()
@@ -425,7 +402,7 @@ def test_arbitrary_action_streams_never_exceed_limits(connected, stream):
 
 @pytest.fixture
 def connected(fake_ur, tmp_path):
-    robot = make_robot(
+    robot = rtde_robot(
         fake_ur,
         tmp_path,
         telemetry_dir=None,

@@ -8,6 +8,7 @@ import time
 import pytest
 
 from lerobot_ff.robots.ur_ff.robotiq import GripperError, RobotiqGripper
+from tests.helpers.robots import wait_for
 
 
 class URCapServer(socketserver.ThreadingTCPServer):
@@ -65,13 +66,6 @@ def server():
     yield server
     server.shutdown()
     server.server_close()
-
-
-def wait_for(condition, timeout_s=5.0):
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, "condition not met in time"
-        time.sleep(0.01)
 
 
 def test_activates_and_moves(server):

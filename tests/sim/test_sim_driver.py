@@ -12,19 +12,7 @@ pytest.importorskip("mujoco")
 from lerobot_ff.control.driver import Driver, DriverError, Gripper  # noqa: E402
 from lerobot_ff.sim import scene  # noqa: E402
 from lerobot_ff.sim.driver import MujocoDriver  # noqa: E402
-
-
-def advance(driver: MujocoDriver, seconds: float) -> None:
-    for _ in range(round(seconds / driver.period_s)):
-        driver.wait_period(driver.init_period())
-
-
-@pytest.fixture
-def driver():
-    d = MujocoDriver(seed=0, camera_size=None)
-    d.connect()
-    yield d
-    d.disconnect()
+from tests.helpers.sim import advance  # noqa: E402
 
 
 def test_implements_the_driver_and_gripper_protocols(driver):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -28,7 +29,10 @@ LINK_COM = np.array(  # m, in DH frame i
     ]
 )
 LINKS = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
-MENAGERIE_XML = Path(__file__).resolve().parents[3] / "shared" / "reference" / "menagerie_ur5e" / "ur5e.xml"
+# MuJoCo Menagerie's universal_robots_ur5e/ur5e.xml (BSD; not shipped here, meshes not needed): set
+# LEROBOT_FF_MENAGERIE_UR5E to its path to cross-check our model's forward kinematics against it.
+_MENAGERIE_ENV = os.environ.get("LEROBOT_FF_MENAGERIE_UR5E")
+MENAGERIE_XML = Path(_MENAGERIE_ENV) if _MENAGERIE_ENV else None
 
 
 def dh_frames(q: np.ndarray) -> list[np.ndarray]:
@@ -89,7 +93,10 @@ def test_joint_limits_and_torque_limits_are_ur5es(robot):
     assert torque == {"shoulder_pan": 150.0, "elbow": 150.0, "wrist_1": 28.0, "wrist_3": 28.0}
 
 
-@pytest.mark.skipif(not MENAGERIE_XML.exists(), reason=f"reference model absent: {MENAGERIE_XML}")
+@pytest.mark.skipif(
+    MENAGERIE_XML is None or not MENAGERIE_XML.exists(),
+    reason=f"set LEROBOT_FF_MENAGERIE_UR5E to Menagerie's ur5e.xml (now {MENAGERIE_XML})",
+)
 def test_forward_kinematics_match_menagerie_ur5e(robot):
     """Menagerie's world frame is already UR's base frame (its base body's 180 deg yaw undoes the
     ROS base_link convention) and its attachment_site is UR's tool0, so both fixed transforms are

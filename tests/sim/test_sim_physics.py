@@ -12,22 +12,7 @@ import mujoco  # noqa: E402
 
 from lerobot_ff.sim import scene  # noqa: E402
 from lerobot_ff.sim.driver import MujocoDriver  # noqa: E402
-
-# The fixture's dimensions (as in the MJCF) with the hole on the base frame's z axis, m.
-HOLE_AT_ORIGIN = scene.HoleGeometry(
-    centre=(0.0, 0.0),
-    half_width=0.0205,
-    chamfer=0.001,
-    top_z=0.15,
-    bottom_z=0.13,
-    cube_half=0.02,
-    plate_half=0.065,
-)
-
-
-def advance(driver: MujocoDriver, seconds: float) -> None:
-    for _ in range(round(seconds / driver.period_s)):
-        driver.wait_period(driver.init_period())
+from tests.helpers.sim import FIXTURE_DIMENSIONS_M, advance, hole_at  # noqa: E402
 
 
 def servo_to(driver: MujocoDriver, pose: np.ndarray, seconds: float) -> None:
@@ -53,14 +38,6 @@ def grasp_cube(driver: MujocoDriver) -> np.ndarray:
     return grasp
 
 
-@pytest.fixture
-def driver():
-    d = MujocoDriver(seed=0, camera_size=None)
-    d.connect()
-    yield d
-    d.disconnect()
-
-
 def drop_over_hole(driver: MujocoDriver, offset: float, yaw: float = 0.0) -> None:
     hole = driver.hole
     driver.place_cube(
@@ -74,6 +51,9 @@ def test_hole_leaves_one_millimetre_of_clearance(driver):
     assert hole.clearance == pytest.approx(1e-3, abs=1e-9)  # 41 mm hole, 40 mm cube
     assert hole.chamfer == pytest.approx(1e-3, abs=1e-9)
     assert hole.top_z - hole.bottom_z == pytest.approx(0.02)
+    # tests/helpers/sim.py's copy of the dimensions, which the model-free tests use, is the model's
+    for name, value in FIXTURE_DIMENSIONS_M.items():
+        assert getattr(hole, name) == pytest.approx(value, abs=1e-9), name
 
 
 def test_cube_dropped_in_the_hole_falls_through_and_is_deflected_by_the_cone(driver):
@@ -205,7 +185,7 @@ def test_pressing_the_held_cube_on_the_rim_registers_the_insertion_force(driver)
 
 
 def test_task_monitor_latches_success_and_keeps_the_peak():
-    hole = HOLE_AT_ORIGIN
+    hole = hole_at(0.0, 0.0)
     monitor = scene.TaskMonitor(hole, start_t=10.0)
     monitor.update(10.5, np.array([0.3, 0.0, 0.16]), force_n=4.0)  # far away: not counted
     assert monitor.insertion_force_peak_n == 0.0
@@ -219,7 +199,7 @@ def test_task_monitor_latches_success_and_keeps_the_peak():
 
 
 def test_task_monitor_counts_trials_in_a_row_not_a_cube_lying_beside_the_fixture():
-    hole = HOLE_AT_ORIGIN
+    hole = hole_at(0.0, 0.0)
     monitor = scene.TaskMonitor(hole, start_t=0.0)
     monitor.update(1.0, np.array([0.05, 0.0, 0.02]), force_n=0.0)  # on the table, under the plate's edge
     assert monitor.insertions == 0 and not monitor.success  # it never came through the hole

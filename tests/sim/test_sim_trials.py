@@ -11,7 +11,7 @@ pytest.importorskip("mujoco")
 
 from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted.planner import Phase  # noqa: E402
-from tests.teleoperators.ff_scripted.test_ff_scripted import make_robot  # noqa: E402
+from tests.helpers.robots import operator_robot  # noqa: E402
 
 RATE_HZ = 15.0
 TRIALS = 3
@@ -19,7 +19,7 @@ TRIALS = 3
 
 def run_trials(mode: str, action_space: str, seed: int, max_s: float) -> dict:
     """Run ``TRIALS`` insertions without resetting the scene; what happened, per drop."""
-    robot = make_robot(mode, RATE_HZ, seed)
+    robot = operator_robot(mode, RATE_HZ, seed)
     teleop = FfScripted(FfScriptedConfig(rate_hz=RATE_HZ, action_space=action_space, seed=seed, id="op"))
     teleop.connect()
     robot.connect()

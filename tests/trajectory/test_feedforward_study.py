@@ -1,4 +1,4 @@
-"""DESIGN's 1-DoF study with the real reference classes: what each mode costs in tracking error.
+"""docs/DESIGN.md's 1-DoF study with the real reference classes: what each mode costs in tracking error.
 
 K = 500 N/m, M = 5 kg, critical damping, a 0.4 m minimum-jerk move in 0.8 s, 500 Hz control,
 30 Hz actions, RMS error over 2 s. The plant is the admittance law itself (a perfect velocity
@@ -6,8 +6,8 @@ loop): xdd = xdd_d + (D (xd_d - xd) + K (x_d - x)) / M.
 
 Measured here (mm RMS): position 72.8, finite difference hold 19.7, finite difference linear 21.7
 (11.2 when each target is the pose one frame ahead), spline velocity FF 11.4, spline velocity and
-acceleration FF 0.23. DESIGN quotes 72, 19, 11, 11 and about 1: the linear mode interpolates
-towards a target after receiving it, so it runs one period late unless targets lead by a frame.
+acceleration FF 0.23 (the table in docs/DESIGN.md). The linear mode interpolates towards a target
+after receiving it, so it runs one period late unless targets lead by a frame.
 """
 
 import numpy as np

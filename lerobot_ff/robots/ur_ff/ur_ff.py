@@ -65,6 +65,7 @@ from . import dataset_hooks
 from .actions import parse_action
 from .config_ur_ff import UrFfConfig, safety_limits
 from .episodes import EpisodeTelemetry, idle_log
+from .robotiq import RobotiqGripper
 
 logger = logging.getLogger(__name__)
 
@@ -197,8 +198,6 @@ class UrFf(Robot):
         if self.config.backend == "mujoco":
             return self.driver.gripper
         if self.config.gripper == "robotiq":
-            from lerobot_ff.robots.ur_ff.robotiq import RobotiqGripper
-
             return RobotiqGripper(self.config.robot_ip, port=self.config.gripper_port)
         return None
 

@@ -10,22 +10,10 @@ pytest.importorskip("mujoco")
 from lerobot.teleoperators.utils import make_teleoperator_from_config  # noqa: E402
 
 from lerobot_ff import rendezvous  # noqa: E402
-from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig  # noqa: E402
+from lerobot_ff.robots.ur_ff import UrFf  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig  # noqa: E402
 from lerobot_ff.teleoperators.ff_scripted.operator import DECISION_PERIOD_S, ScriptedOperator  # noqa: E402
-
-
-def make_robot(mode: str, fps: float, seed: int = 0) -> UrFf:
-    config = UrFfConfig(
-        backend="mujoco",
-        reference_mode=mode,
-        action_fps=fps,
-        stiffness_translation=500.0,
-        mass_translation=5.0,
-        sim_seed=seed,
-        id="sim",
-    )
-    return UrFf(config)
+from tests.helpers.robots import operator_robot  # noqa: E402
 
 
 def run_trial(robot: UrFf, teleop: FfScripted, max_actions: int) -> dict:
@@ -58,7 +46,7 @@ def connected():
 def test_made_by_lerobots_factory_with_ur_ffs_action_keys():
     teleop = make_teleoperator_from_config(FfScriptedConfig(id="op"))
     assert isinstance(teleop, FfScripted)
-    assert teleop.action_features == make_robot("position", 15.0).action_features
+    assert teleop.action_features == operator_robot("position", 15.0).action_features
     assert teleop.feedback_features == {}
 
 
@@ -87,7 +75,8 @@ def test_config_refuses_bad_values():
 )
 def test_operator_picks_and_inserts_the_cube_through_ur_ff(connected, mode, space, seed):
     robot, teleop = connected(
-        make_robot(mode, 15.0, seed), FfScripted(FfScriptedConfig(rate_hz=15.0, action_space=space, id="op"))
+        operator_robot(mode, 15.0, seed),
+        FfScripted(FfScriptedConfig(rate_hz=15.0, action_space=space, id="op")),
     )
     action = teleop.get_action()
     assert set(action) == set(robot.action_features) and all(np.isfinite(list(action.values())))
@@ -103,7 +92,7 @@ def test_operator_waits_for_a_lagging_robot(connected):
     times = {}
     for mode in ("position", "finite_difference"):
         robot, teleop = connected(
-            make_robot(mode, 15.0, seed=1), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
+            operator_robot(mode, 15.0, seed=1), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
         )
         state = run_trial(robot, teleop, max_actions=15 * 14)
         assert state["success"]
@@ -120,7 +109,7 @@ def test_the_operator_looks_and_decides_between_actions(connected, monkeypatch):
     decide = ScriptedOperator._decide
     monkeypatch.setattr(ScriptedOperator, "_decide", lambda self, t: (decisions.append(t), decide(self, t)))
     robot, teleop = connected(
-        make_robot("finite_difference", 15.0), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
+        operator_robot("finite_difference", 15.0), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
     )
     for _ in range(15):
         robot.send_action(teleop.get_action())
@@ -134,7 +123,7 @@ def test_the_operator_looks_and_decides_between_actions(connected, monkeypatch):
 
 def test_a_new_scene_restarts_the_operator(connected):
     robot, teleop = connected(
-        make_robot("finite_difference", 15.0), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
+        operator_robot("finite_difference", 15.0), FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
     )
     for _ in range(20):
         robot.send_action(teleop.get_action())
@@ -147,7 +136,7 @@ def test_a_new_scene_restarts_the_operator(connected):
 
 
 def test_stream_feeds_the_robot_every_control_period(connected):
-    robot = make_robot("stream", 30.0)
+    robot = operator_robot("stream", 30.0)
     teleop = FfScripted(FfScriptedConfig(rate_hz=None, id="op"))
     robot, teleop = connected(robot, teleop)  # the rendezvous links the operator as a stream source
     fed = []
@@ -162,7 +151,7 @@ def test_stream_feeds_the_robot_every_control_period(connected):
 
 
 def test_an_operator_connected_after_the_robot_watches_its_simulation(connected):
-    robot = make_robot("finite_difference", 15.0)
+    robot = operator_robot("finite_difference", 15.0)
     teleop = FfScripted(FfScriptedConfig(rate_hz=15.0, id="op"))
     robot.connect()
     teleop.connect()  # the rendezvous attaches the robot that is already connected

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from lerobot_ff.sim.scene import CUBE_START_X, CUBE_START_Y, HoleGeometry
+from lerobot_ff.sim.scene import CUBE_START_X, CUBE_START_Y
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator
 from lerobot_ff.teleoperators.ff_scripted.planner import (
     Perception,
@@ -24,16 +24,9 @@ from lerobot_ff.teleoperators.ff_scripted.planner import (
     yaw_of,
 )
 from lerobot_ff.trajectory.so3 import rotvec_difference
+from tests.helpers.sim import hole_at
 
-HOLE = HoleGeometry(
-    centre=(0.15, 0.5),
-    half_width=0.0205,
-    chamfer=0.001,
-    top_z=0.15,
-    bottom_z=0.13,
-    cube_half=0.02,
-    plate_half=0.065,
-)
+HOLE = hole_at(0.15, 0.5)
 CUBE = np.array([-0.1, 0.45, 0.02, 0.0, 0.0, 0.3])  # on the table, yawed 0.3 rad
 HOME = np.concatenate([[-0.13, 0.49, 0.33], tool_down(0.0)])
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot
 from lerobot_ff.trajectory.so3 import rotvec_difference
+from tests.robots.fake_rtde import START_POSE
 from tests.teleoperators.omy_l100.conftest import Q_A, calibrated_config
 
 AMPLITUDE_RAD = np.array([0.4, 0.3, -0.4, 0.0, 0.6, 0.0])
@@ -134,24 +134,6 @@ def test_stream_is_decimated_to_the_study_rates(calibrated, arm, stream_rate_hz)
     assert np.max(np.diff(robot.times)) <= 1.0 / stream_rate_hz + 0.001
 
 
-UR_START_POSE = (0.4, 0.0, 0.4, 0.0, 3.1, 0.0)  # the fake UR's initial TCP pose
-
-
-@pytest.fixture
-def fake_ur(monkeypatch):
-    """ur_ff's fake ur_rtde pair (tests/robots/fake_rtde.py) patched into the installed modules."""
-    monkeypatch.syspath_prepend(str(Path(__file__).parents[2] / "robots"))
-    rtde_control = pytest.importorskip("rtde_control")
-    rtde_receive = pytest.importorskip("rtde_receive")
-    from tests.robots.fake_rtde import ROBOTS, FakeUR, RTDEControlInterface, RTDEReceiveInterface
-
-    monkeypatch.setattr(rtde_control, "RTDEControlInterface", RTDEControlInterface)
-    monkeypatch.setattr(rtde_receive, "RTDEReceiveInterface", RTDEReceiveInterface)
-    robot = FakeUR("10.0.42.1", pose=UR_START_POSE)
-    yield robot
-    ROBOTS.pop(robot.hostname, None)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("reference_mode", ["stream", "finite_difference"])
 def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, reference_mode):
@@ -164,7 +146,7 @@ def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, r
     from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
     config = calibrated_config(
-        monkeypatch, tmp_path, arm, calibration_robot_pose=UR_START_POSE, stream_rate_hz=500.0
+        monkeypatch, tmp_path, arm, calibration_robot_pose=START_POSE, stream_rate_hz=500.0
     )
     leader = OmyL100(config)
     robot = UrFf(UrFfConfig(robot_ip=fake_ur.hostname, reference_mode=reference_mode, action_fps=30.0))
@@ -201,7 +183,7 @@ def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, r
         leader.disconnect()
         robot.disconnect()
     assert leader not in rendezvous.teleoperators() and robot not in rendezvous.robots()  # both left
-    moved = np.linalg.norm(target[:3] - np.array(UR_START_POSE[:3]))
+    moved = np.linalg.norm(target[:3] - np.array(START_POSE[:3]))
     assert moved > 0.03  # the leader's motion reached the robot's target
     assert np.linalg.norm(observed[:3] - target[:3]) < 0.1 * moved
     if reference_mode == "stream":
