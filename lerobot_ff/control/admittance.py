@@ -1,6 +1,6 @@
 """Cartesian admittance law with velocity and acceleration feedforward (6 DoF).
 
-Per DESIGN ("Control law", the sign matters)::
+docs/DESIGN.md, "Control law" (the sign matters)::
 
     e      = x_d - x               (rotation: rotation vector of R_d R^T)
     e_dot  = xd_d - xd

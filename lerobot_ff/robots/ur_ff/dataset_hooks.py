@@ -61,7 +61,7 @@ def install() -> None:
     """Wrap ``LeRobotDataset.add_frame``, ``save_episode`` and ``clear_episode_buffer`` (idempotent);
     RuntimeError, with nothing patched, on another LeRobot or another signature of them."""
     # Imported here, not at the top: LeRobot's dataset module (pyarrow, HF datasets, video codecs)
-    # added 2.2-2.8 s to a 33-44 s `import lerobot_ff` (measured at load average 11, ~7 %), and only a
+    # added 2.2-2.8 s to a 33-44 s `import lerobot_ff` (~7 %, measured), and only a
     # recording needs it, which has imported it by then.
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
