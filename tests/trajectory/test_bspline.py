@@ -14,6 +14,7 @@ from lerobot_ff.trajectory import (
     cubic_basis_d1,
     cubic_basis_d2,
 )
+from tests.helpers.splines import received_so_far
 
 SETTINGS = settings(max_examples=40, deadline=None)
 spacing = st.floats(0.005, 0.5)
@@ -130,14 +131,6 @@ def test_evaluate_clamps_outside_the_valid_range():
 def test_bad_construction_is_rejected(build, message):
     with pytest.raises(ValueError, match=message):
         build()
-
-
-def received_so_far(reset_point, pushed, t0, h, lookahead):
-    """The batch spline of what a stream holds: P_{-1}..P_{lookahead-1} = reset point, then the
-    pushed points, then the last point repeated (the stream's padding)."""
-    points = np.vstack([np.repeat(reset_point[None], lookahead + 1, axis=0), pushed])
-    points = np.vstack([points, np.repeat(points[-1:], 4, axis=0)])
-    return UniformCubicBSpline(t0 - h, h, points)
 
 
 @SETTINGS

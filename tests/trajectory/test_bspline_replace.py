@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from lerobot_ff.trajectory import SplineReference, StreamingBSpline
 from lerobot_ff.trajectory.bspline import KNOT_TOLERANCE
-from tests.trajectory.test_bspline import received_so_far
+from tests.helpers.splines import received_so_far
 
 H = 0.1  # s, knot spacing
 OPERATIONS = st.lists(

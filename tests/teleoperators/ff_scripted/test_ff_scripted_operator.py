@@ -8,7 +8,7 @@ import pytest
 
 from lerobot_ff.teleoperators.ff_scripted.operator import DECISION_PERIOD_S, ScriptedOperator
 from lerobot_ff.teleoperators.ff_scripted.planner import Perception, Phase
-from tests.teleoperators.ff_scripted.test_ff_scripted_planner import CUBE, HOLE, HOME
+from tests.helpers.operator import CUBE, HOLE, HOME
 
 LOOK_S = 0.01  # s between the calls that let the operator look and decide
 

@@ -24,11 +24,7 @@ from lerobot_ff.teleoperators.ff_scripted.planner import (
     yaw_of,
 )
 from lerobot_ff.trajectory.so3 import rotvec_difference
-from tests.helpers.sim import hole_at
-
-HOLE = hole_at(0.15, 0.5)
-CUBE = np.array([-0.1, 0.45, 0.02, 0.0, 0.0, 0.3])  # on the table, yawed 0.3 rad
-HOME = np.concatenate([[-0.13, 0.49, 0.33], tool_down(0.0)])
+from tests.helpers.operator import CUBE, HOLE, HOME
 
 
 def test_minimum_jerk_starts_and_ends_at_rest_with_the_textbook_peak_speed():

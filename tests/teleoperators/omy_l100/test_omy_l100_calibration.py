@@ -12,7 +12,7 @@ import pytest
 from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100.bus import read_joints
 from lerobot_ff.teleoperators.omy_l100.mapping import pose_distance
-from tests.teleoperators.omy_l100.conftest import (
+from tests.helpers.omy_l100 import (
     ONE_TICK_RAD,
     Q_A,
     Q_B,

@@ -22,7 +22,7 @@ from lerobot_ff.teleoperators.omy_l100.kinematics import (
     LINK_MASSES_KG,
     gravity_torques,
 )
-from tests.teleoperators.omy_l100.conftest import Q_A, FakeArm, calibrated_config
+from tests.helpers.omy_l100 import Q_A, FakeArm, calibrated_config
 from tests.teleoperators.omy_l100.fake_dynamixel import (
     ADDR_GOAL_CURRENT,
     ADDR_OPERATING_MODE,
