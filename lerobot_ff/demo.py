@@ -20,12 +20,24 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
+import math
 import os
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+
+from tqdm import tqdm
+
+from lerobot_ff.datasets.convert import convert_dataset
+from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
+from lerobot_ff.experiments.report import report
+from lerobot_ff.experiments.stats import format_table
+from lerobot_ff.experiments.sweep import SweepConfig, run_sweep
+from lerobot_ff.robots.ur_ff import UrFfConfig
+from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
 RATE_HZ = 15.0  # operator's reference update rate = action rate = dataset fps
 STIFFNESS_N_PER_M = 500.0
@@ -97,9 +109,6 @@ def run(args: argparse.Namespace) -> int:
 
 def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict[str, Path]:
     """The three steps of the module doc; returns every artifact's path by name."""
-    from lerobot_ff.experiments.stats import format_table
-    from lerobot_ff.experiments.sweep import SweepConfig, run_sweep
-
     print(
         f"[1/3] Experiments: scripted operator at {RATE_HZ:g} Hz, K = {STIFFNESS_N_PER_M:g} N/m, "
         f"{seeds} seeds per controller, lock-step MuJoCo"
@@ -145,11 +154,6 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
 def run_sweep_on_joblib(sweep, workers: int) -> tuple[dict, dict[str, Path]]:
     """``sweep`` as the Hydra app's multirun on the joblib launcher, ``workers`` jobs at a time (a
     shard per controller and block of seeds, at least ``workers`` shards), merged by ``report``."""
-    import math
-    import subprocess
-
-    from lerobot_ff.experiments.report import report
-
     blocks = math.ceil(workers / len(sweep.controllers))
     command = [
         sys.executable,
@@ -181,8 +185,10 @@ def record_dataset(root: Path, size: DemoSize, log: Path):
     every 7-9 s with finite-difference feedforward: each 8 s episode holds one insertion.
     Lock-step (each ``send_action`` advances one frame of simulation) makes the dataset
     reproducible and leaves the simulation still while LeRobot saves an episode."""
+    # LeRobot's record script and config and its processor pipeline load in the functions that use
+    # them, not at the top: 10.8 s, 2.6 s and 7.9 s of import (measured with -X importtime after
+    # `import lerobot_ff`), and `lerobot-ff` imports this module for every command.
     from lerobot.scripts.lerobot_record import record
-    from tqdm import tqdm
 
     frames = round(size.episodes * size.episode_time_s * RATE_HZ)
     with tqdm(total=frames, desc="Recording", unit="frame", file=sys.stdout) as bar, _stderr_to(log):
@@ -193,10 +199,6 @@ def record_config(root: Path, size: DemoSize):
     """lerobot-record's configuration: ``size.episodes`` episodes in a row, seed 0."""
     from lerobot.configs.dataset import DatasetRecordConfig
     from lerobot.scripts.lerobot_record import RecordConfig
-
-    from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
-    from lerobot_ff.robots.ur_ff import UrFfConfig
-    from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
     return RecordConfig(
         robot=UrFfConfig(
@@ -260,6 +262,4 @@ def _counting_pipeline(bar):
 
 
 def convert(root: Path, output_root: Path) -> dict:
-    from lerobot_ff.datasets.convert import convert_dataset
-
     return convert_dataset(repo_id=REPO_ID, root=root, output_root=output_root)

@@ -31,6 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_ff.contracts import POSE_KEYS, telemetry_path
+from lerobot_ff.control.safety import Limit
+from lerobot_ff.datasets import read_provenance
+from lerobot_ff.trajectory.reference import SplineReference
+from lerobot_ff.viz.rerun_log import log_telemetry, send_scalars, time_columns
 
 APPLICATION_ID = "lerobot_ff_view"
 FRAME_TIMELINE = "frame"
@@ -50,8 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.save is None and sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if (
+        args.save is None
+        and sys.platform.startswith("linux")
+        and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     ):
         print("lerobot-ff view: no display to open a viewer on; write a file with --save FILE.rrd")
         return 2
@@ -88,6 +94,9 @@ class EpisodeFrames:
 
 def read_episode_frames(root: Path, episode: int, repo_id: str, cameras: bool = True) -> EpisodeFrames:
     """The frames of ``episode`` of the LeRobot dataset at ``root`` (videos decoded with pyav)."""
+    # LeRobot's dataset and video modules (3.5 s and 1.8 s) and rerun (2.4 s of import, measured
+    # with -X importtime after `import lerobot_ff`) load in the functions that use them: `lerobot-ff`
+    # imports this module for every command.
     from lerobot.datasets import LeRobotDataset
     from lerobot.datasets.video_utils import decode_video_frames
 
@@ -127,8 +136,6 @@ def read_episode_frames(root: Path, episode: int, repo_id: str, cameras: bool = 
 def decode_spline(labels: np.ndarray, start_pose: np.ndarray, fps: float, lookahead: int, t: np.ndarray):
     """``(len(t), 6)`` poses of the curve ``ur_ff`` tracks from an episode's control-point labels
     ``(F, 6)``: rest at ``start_pose``, frame ``k``'s point at ``k / fps``, sampled at ``t`` (s)."""
-    from lerobot_ff.trajectory.reference import SplineReference
-
     reference = SplineReference(1.0 / fps, lookahead=lookahead)
     reference.reset(np.asarray(start_pose, dtype=float), 0.0)
     poses, frame = np.empty((len(t), 6)), -1
@@ -189,8 +196,6 @@ def log_frames(
     feature (default the feature's name)."""
     import rerun as rr
 
-    from lerobot_ff.viz.rerun_log import send_scalars, time_columns
-
     index = time_columns(frames.timestamps, FRAME_TIMELINE)
     for key, values in frames.vectors.items():
         label = (labels or {}).get(key, key)
@@ -229,8 +234,6 @@ def load_episode(
     Raises:
         FileNotFoundError: ``root`` is not a LeRobot dataset. ValueError: no such episode.
     """
-    from lerobot_ff.datasets import read_provenance
-
     root = Path(root)
     provenance = read_provenance(root)  # FileNotFoundError: not a dataset
     repo_id = repo_id or (provenance or {}).get("repo_id") or f"local/{root.name}"
@@ -260,9 +263,6 @@ def view_episode(
 ) -> Path | None:
     """Log ``episode`` of the dataset at ``root`` (the module doc); returns ``save`` (None: spawned)."""
     import rerun as rr
-
-    from lerobot_ff.control.safety import Limit
-    from lerobot_ff.viz.rerun_log import log_telemetry, send_scalars, time_columns
 
     data = load_episode(root, episode, repo_id)
     frames = data.frames

@@ -29,9 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from tqdm import tqdm
 
 from lerobot_ff.benchmarks.report import machine_info, write_report
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, MAX_ROTVEC_NORM, POSE_KEYS
+from lerobot_ff.control import LimitAudit, TelemetryLog, audit_telemetry
+from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
 MODES = ("position", "finite_difference", "spline", "stream")
 ACTION_FPS = (
@@ -179,8 +182,6 @@ class FuzzActions:
 
 def make_robot(mode: str):
     """The lock-step MuJoCo ``ur_ff`` in ``mode`` with the fuzz workspace, connected."""
-    from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
-
     robot = UrFf(
         UrFfConfig(
             backend="mujoco",
@@ -251,14 +252,10 @@ class Auditor:
     box_tolerance_m: float = BOX_TOLERANCE_M
 
     def __post_init__(self):
-        from lerobot_ff.control import LimitAudit
-
         self.audit = LimitAudit()
         self._last_command = None
 
     def __call__(self):
-        from lerobot_ff.control import TelemetryLog, audit_telemetry
-
         robot = self.robot
         rows = robot.loop.swap_telemetry(TelemetryLog()).arrays()
         dt = 1.0 / robot.config.control_rate_hz
@@ -295,8 +292,6 @@ def plain_stepping(robot, home: np.ndarray, actions: int, stream: bool) -> float
 
 def fuzz_mode(mode: str, actions: int, baseline_actions: int, seed: int = SEED) -> dict:
     """Fuzz one reference mode; counts, audit, recovery and the baseline rate."""
-    from tqdm import tqdm
-
     stream = mode == "stream"
     robot = make_robot(mode)
     expected = accepted_kinds(stream)

@@ -15,7 +15,20 @@ import argparse
 import math
 from pathlib import Path
 
-from lerobot_ff.datasets.episode_fit import DEFAULT_SMOOTHING, LOOKAHEAD, MIN_FRAMES, TELEMETRY_SMOOTHING
+from lerobot.utils.constants import HF_LEROBOT_HOME
+from tqdm import tqdm
+
+from lerobot_ff.contracts import POSE_KEYS, telemetry_path
+from lerobot_ff.datasets.episode_fit import (
+    DEFAULT_SMOOTHING,
+    LOOKAHEAD,
+    MIN_FRAMES,
+    TELEMETRY_SMOOTHING,
+    fit_episode,
+)
+from lerobot_ff.datasets.errors import DatasetConversionError
+from lerobot_ff.datasets.source import load_source
+from lerobot_ff.datasets.telemetry import load_reference_log
 
 ACTION_SPACE = "bspline"
 
@@ -40,8 +53,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_ff.datasets.errors import DatasetConversionError
-
     try:
         provenance = convert_dataset(
             repo_id=args.repo_id,
@@ -63,8 +74,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_paths(root: Path, output_root: Path, overwrite: bool) -> None:
-    from lerobot_ff.datasets.errors import DatasetConversionError
-
     source, output = root.resolve(), output_root.resolve()
     if output == source or output.is_relative_to(source) or source.is_relative_to(output):
         raise DatasetConversionError(
@@ -94,14 +103,9 @@ def convert_dataset(
             data or meta/episodes parquet, stats.json, a telemetry .npz), an output that exists
             (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0.
     """
-    from lerobot.utils.constants import HF_LEROBOT_HOME
-    from tqdm import tqdm
-
-    from lerobot_ff.contracts import POSE_KEYS, telemetry_path
-    from lerobot_ff.datasets.episode_fit import fit_episode
-    from lerobot_ff.datasets.errors import DatasetConversionError
-    from lerobot_ff.datasets.source import load_source
-    from lerobot_ff.datasets.telemetry import load_reference_log
+    # Here, not at the top: the writer's LeRobot dataset modules (pyarrow, HF datasets, video codecs)
+    # cost 3.8 s of import (measured with -X importtime after `import lerobot_ff`), and every
+    # `lerobot-ff` command imports this module for its arguments.
     from lerobot_ff.datasets.writer import write_converted
 
     root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from tqdm import tqdm
+
 from lerobot_ff.experiments.episode import EpisodeConfig, EpisodeResult, run_episode
 
 
@@ -16,8 +18,6 @@ def run_episodes(
     configs: Sequence[EpisodeConfig], progress: bool = True, desc: str = "Episodes"
 ) -> list[EpisodeResult]:
     """Run ``configs`` one after the other; the results in the same order."""
-    from tqdm import tqdm
-
     return [
         run_episode(config) for config in tqdm(list(configs), desc=desc, unit="episode", disable=not progress)
     ]

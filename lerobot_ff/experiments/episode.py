@@ -27,6 +27,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from lerobot_ff.control import ControlLoopError
+from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig
+
 TRANSFER_PHASE = "transfer"
 
 
@@ -134,8 +138,6 @@ def tracking_rms_m(telemetry: dict[str, np.ndarray], intervals: list[tuple[float
 
 def make_devices(config: EpisodeConfig):
     """The ``ur_ff`` robot (MuJoCo, lock-step) and the ``ff_scripted`` operator, both connected."""
-    from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
-    from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig
 
     controller = CONTROLLERS[config.controller]
     robot = UrFf(
@@ -165,8 +167,6 @@ def make_devices(config: EpisodeConfig):
 
 def run_episode(config: EpisodeConfig) -> EpisodeResult:
     """Run one episode in lock-step until success or ``config.timeout_s`` of simulated time."""
-    from lerobot_ff.control import ControlLoopError
-
     robot, teleop = make_devices(config)
     error = None
     try:

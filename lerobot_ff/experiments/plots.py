@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.experiments.episode import CONTROLLERS
 from lerobot_ff.experiments.stats import CONDITION_KEYS
 
@@ -40,6 +41,8 @@ LINESTYLES = {  # curves that coincide (the two spline modes often do) stay dist
 
 
 def _pyplot():
+    # Here, not at the top: matplotlib.pyplot costs 4.9 s of import (measured with -X importtime
+    # after `import lerobot_ff`), and `lerobot-ff` imports this module for every command.
     import matplotlib
 
     matplotlib.use("Agg")
@@ -277,8 +280,6 @@ def plot_episode(episode, path: str | Path) -> Path:
     """One recorded episode (``lerobot_ff.view.EpisodeData``): per TCP coordinate, the 500 Hz
     reference and measured pose, the frame-rate actions (dots) and, converted, the spline the
     control points make (dashed) beside the source actions the spline was fitted to (crosses)."""
-    from lerobot_ff.contracts import POSE_KEYS
-
     frames, log = episode.frames, episode.telemetry
     names = frames.names.get("action", [])
     plt = _pyplot()

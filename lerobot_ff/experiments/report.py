@@ -14,6 +14,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+from lerobot_ff.experiments.plots import plot_all
+from lerobot_ff.experiments.results import RESULTS_FILE, load_results, write_results
+from lerobot_ff.experiments.stats import format_table
+from lerobot_ff.experiments.sweep import RERUN_FILE
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -40,10 +45,6 @@ def report(
 ) -> tuple[dict, dict[str, Path]]:
     """Load (or merge and write) the results at ``path`` and draw their plots; returns the document
     and the files written by name (``results`` and ``rerun`` when merged, one per plot)."""
-    from lerobot_ff.experiments.plots import plot_all
-    from lerobot_ff.experiments.results import RESULTS_FILE, load_results, write_results
-    from lerobot_ff.experiments.sweep import RERUN_FILE
-
     document, sources = load_results(path, allow_incomplete=allow_incomplete)
     if not document["episodes"]:
         raise ValueError(f"{path} holds no episodes")
@@ -72,8 +73,6 @@ def merge_recordings(paths: list[Path], output: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_ff.experiments.stats import format_table
-
     try:
         document, files = report(args.results, args.output_dir, not args.no_plots, args.allow_incomplete)
     except ValueError as error:

@@ -40,6 +40,8 @@ def completion_times(records: Iterable[dict]) -> np.ndarray:
 def welch_less(sample: np.ndarray, baseline: np.ndarray) -> tuple[float, float]:
     """(t, p) of Welch's one-tailed t-test that ``sample``'s mean is below ``baseline``'s; NaN with
     fewer than two values on either side."""
+    # Here, not at the top: scipy.stats costs 1.4 s of import (measured with -X importtime after
+    # `import lerobot_ff`), and `lerobot-ff` imports this module for every command.
     from scipy import stats
 
     if len(sample) < 2 or len(baseline) < 2:

@@ -30,11 +30,17 @@ import json
 import logging
 import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from lerobot_ff.benchmarks.report import machine_info
+from lerobot_ff.experiments.batch import run_episodes
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, EpisodeResult
-from lerobot_ff.experiments.results import RESULTS_FILE
+from lerobot_ff.experiments.plots import plot_all
+from lerobot_ff.experiments.results import RESULTS_FILE, build_results, write_results
+from lerobot_ff.experiments.stats import format_table
+from lerobot_ff.viz import log_tracking
 
 RERUN_FILE = "tracking.rrd"
 QUIET_LOGGERS = ("lerobot_ff.robots", "lerobot_ff.teleoperators", "OpenGL")
@@ -179,8 +185,6 @@ def recording_id(settings: dict) -> str:
 
 def write_rerun(results: list[EpisodeResult], path: str | Path, recording: str | None = None) -> Path | None:
     """The Rerun recording of every episode that kept its telemetry (None if none did)."""
-    from lerobot_ff.viz import log_tracking
-
     kept = [r for r in results if r.telemetry is not None]
     if not kept:
         return None
@@ -194,11 +198,6 @@ def write_rerun(results: list[EpisodeResult], path: str | Path, recording: str |
 
 def run_sweep(config: SweepConfig, progress: bool = True) -> tuple[dict, dict[str, Path]]:
     """Run the sweep (or its shard); returns the results document and the files written."""
-    from lerobot_ff.benchmarks.report import machine_info
-    from lerobot_ff.experiments.batch import run_episodes
-    from lerobot_ff.experiments.plots import plot_all
-    from lerobot_ff.experiments.results import build_results, write_results
-
     output_dir = Path(config.output_dir)
     indexed = shard_episodes(config)
     started = time.perf_counter()
@@ -240,6 +239,8 @@ SWEEPER_PARAMS = {
 
 def register_configs() -> None:
     """The ``sweep`` config (schema :class:`SweepConfig`, the multirun sharding) and its resolvers."""
+    # Hydra and OmegaConf here and in job/main, not at the top: 0.6 s and 0.17 s of import
+    # (measured with -X importtime after `import lerobot_ff`), and `lerobot-ff report` imports this module.
     from hydra.core.config_store import ConfigStore
     from omegaconf import OmegaConf
 
@@ -271,8 +272,6 @@ def job(cfg) -> None:
     """One Hydra job: the whole sweep, or (multirun) one shard of it."""
     from omegaconf import OmegaConf
 
-    from lerobot_ff.experiments.stats import format_table
-
     for name in QUIET_LOGGERS:  # Hydra logs INFO: one connect/disconnect pair per episode is noise
         logging.getLogger(name).setLevel(logging.WARNING)
     config = SweepConfig(**OmegaConf.to_container(cfg, resolve=True))
@@ -289,8 +288,6 @@ def job(cfg) -> None:
 def main() -> None:
     """Hydra entry point: config ``sweep``, writing into Hydra's run (or job) directory unless
     ``output_dir`` is given."""
-    import warnings
-
     import hydra
 
     # The job by its module's name, not as __main__'s (``python -m``): launchers then pickle it by

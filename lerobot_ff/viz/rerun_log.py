@@ -70,6 +70,8 @@ def _every(t: np.ndarray, rate_hz: float) -> slice:
 def send_scalars(rec, entity: str, indexes: list, values: np.ndarray, name: str | None = None) -> None:
     """One scalar time series ``values`` (N,) at ``indexes`` (Rerun time columns of N rows), called
     ``name`` in plot legends."""
+    # rerun loads in the functions that log (2.4 s of import, measured with -X importtime after
+    # `import lerobot_ff`): the sweeps and `lerobot-ff` import this module without logging.
     import rerun as rr
 
     if name is not None:

@@ -64,6 +64,7 @@ from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 from . import dataset_hooks
 from .actions import parse_action
 from .config_ur_ff import UrFfConfig, safety_limits
+from .drivers.rtde import RtdeDriver
 from .episodes import EpisodeTelemetry, idle_log
 from .robotiq import RobotiqGripper
 
@@ -190,8 +191,6 @@ class UrFf(Robot):
             return MujocoDriver(
                 period_s=period_s, realtime=cfg.sim_realtime, seed=cfg.sim_seed, camera_size=size
             )
-        from lerobot_ff.robots.ur_ff.drivers.rtde import RtdeDriver
-
         return RtdeDriver(cfg.robot_ip, period_s=period_s)
 
     def _make_gripper(self):
