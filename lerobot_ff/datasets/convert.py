@@ -27,6 +27,7 @@ from lerobot_ff.datasets.episode_fit import (
     fit_episode,
 )
 from lerobot_ff.datasets.errors import DatasetConversionError
+from lerobot_ff.datasets.provenance import read_provenance
 from lerobot_ff.datasets.source import load_source
 from lerobot_ff.datasets.telemetry import load_reference_log
 
@@ -100,7 +101,7 @@ def convert_dataset(
         DatasetConversionError: before writing anything, listing what is wrong: missing or
             unnamed action feature, NaN/inf actions (episode and frame), episodes shorter than
             the spline needs, non-uniform timestamps, a corrupt or inconsistent file (info.json,
-            data or meta/episodes parquet, stats.json, a telemetry .npz), an output that exists
+            data or meta/episodes parquet, stats.json, a telemetry .npz, the provenance sidecar), an output that exists
             (without ``overwrite``) or overlaps the source, ``smoothing`` not finite and > 0.
     """
     # Here, not at the top: the writer's LeRobot dataset modules (pyarrow, HF datasets, video codecs)
@@ -123,6 +124,10 @@ def convert_dataset(
         )
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)
+    try:  # how ur_ff recorded the source: kept beside the new action space
+        recorded = read_provenance(root) or {}
+    except ValueError as error:
+        raise DatasetConversionError(f"cannot convert the dataset at {root}: {error}") from error
     h = 1.0 / source.fps
 
     fits, problems = {}, []
@@ -162,6 +167,7 @@ def convert_dataset(
             }
             for index, fit in fits.items()
         },
+        **({"recording": recorded["recording"]} if "recording" in recorded else {}),
     }
     write_converted(source, output_root, {index: fit.labels for index, fit in fits.items()}, provenance)
     return provenance
