@@ -32,6 +32,7 @@ from typing import Any
 from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import EnvTransition
 from lerobot.processor import ProcessorStep, ProcessorStepRegistry
+from lerobot.utils.constants import HF_LEROBOT_HOME
 
 from lerobot_ff import rendezvous
 from lerobot_ff.compat import UnsupportedLeRobotVersion, require_supported_lerobot, when_imported
@@ -129,8 +130,6 @@ def attach_provenance(preprocessor, provenance: dict | None) -> PolicyProvenance
 
 def training_dataset_root(cfg) -> tuple[Path, str | None]:
     """Where ``lerobot-train``'s dataset (``cfg.dataset``) lives, and its repo id."""
-    from lerobot.utils.constants import HF_LEROBOT_HOME
-
     repo_id = cfg.dataset.repo_id
     return (Path(cfg.dataset.root) if cfg.dataset.root else HF_LEROBOT_HOME / repo_id), repo_id
 

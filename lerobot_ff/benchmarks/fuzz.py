@@ -257,8 +257,6 @@ class Auditor:
 
     def restart(self) -> None:
         """Drain the telemetry so far into a discarded audit; later calls count only what follows."""
-        from lerobot_ff.control import LimitAudit
-
         self()
         self.audit = LimitAudit()
 
