@@ -11,6 +11,7 @@ import logging
 import pytest
 
 from lerobot_ff import rendezvous
+from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.policy_provenance import (
     HOOK_MARK,
     PREPROCESSOR_FILE,
@@ -25,7 +26,6 @@ from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff import policy_guard as guard_module
 from lerobot_ff.robots.ur_ff.policy_guard import PolicyMismatchError
 from lerobot_ff.robots.ur_ff.recording import recording_settings
-from lerobot_ff.robots.ur_ff.ur_ff import POSE_KEYS
 
 FPS = 15.0  # Hz
 

@@ -19,8 +19,22 @@ import argparse
 import math
 from pathlib import Path
 
+from lerobot.utils.constants import HF_LEROBOT_HOME
+from tqdm import tqdm
+
+from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.datasets.attach import add_telemetry_from_argument
-from lerobot_ff.datasets.episode_fit import DEFAULT_SMOOTHING, LOOKAHEAD, MIN_FRAMES, TELEMETRY_SMOOTHING
+from lerobot_ff.datasets.episode_fit import (
+    DEFAULT_SMOOTHING,
+    LOOKAHEAD,
+    MIN_FRAMES,
+    TELEMETRY_SMOOTHING,
+    fit_episode,
+)
+from lerobot_ff.datasets.errors import DatasetConversionError
+from lerobot_ff.datasets.log_match import EpisodeLogs
+from lerobot_ff.datasets.provenance import read_provenance
+from lerobot_ff.datasets.source import load_source
 
 ACTION_SPACE = "bspline"
 TELEMETRY_MISMATCH_CHOICES = ("error", "actions")
@@ -55,8 +69,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_ff.datasets.errors import DatasetConversionError
-
     try:
         provenance = convert_dataset(
             repo_id=args.repo_id,
@@ -80,8 +92,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_paths(root: Path, output_root: Path, overwrite: bool) -> None:
-    from lerobot_ff.datasets.errors import DatasetConversionError
-
     source, output = root.resolve(), output_root.resolve()
     if output == source or output.is_relative_to(source) or source.is_relative_to(output):
         raise DatasetConversionError(
@@ -116,15 +126,9 @@ def convert_dataset(
             another episode's, or a ``ur_ff`` recording's episode without a log (``telemetry_from``
             is searched too).
     """
-    from lerobot.utils.constants import HF_LEROBOT_HOME
-    from tqdm import tqdm
-
-    from lerobot_ff.contracts import POSE_KEYS
-    from lerobot_ff.datasets.episode_fit import fit_episode
-    from lerobot_ff.datasets.errors import DatasetConversionError
-    from lerobot_ff.datasets.log_match import EpisodeLogs
-    from lerobot_ff.datasets.provenance import read_provenance
-    from lerobot_ff.datasets.source import load_source
+    # Here, not at the top: the writer's LeRobot dataset modules (pyarrow, HF datasets, video codecs)
+    # cost 3.8 s of import (measured with -X importtime after `import lerobot_ff`), and every
+    # `lerobot-ff` command imports this module for its arguments.
     from lerobot_ff.datasets.writer import write_converted
 
     root = Path(root) if root is not None else HF_LEROBOT_HOME / repo_id

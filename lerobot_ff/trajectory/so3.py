@@ -1,8 +1,17 @@
 """SO(3) helpers for rotation vectors (axis * angle, rad), UR's orientation format.
 
-Batch functions use scipy's ``Rotation`` or vectorised numpy; single ``(3,)`` vectors take a
-plain-float path (quaternion / Rodrigues math, no ``Rotation`` object) because the control loop
-calls them at 500 Hz, where numpy's per-call overhead on tiny arrays dominates.
+Two sets of the same operations, on purpose:
+
+- the array API (:func:`rotvec_difference`, :func:`compose_rotvec`, :func:`closest_rotvec`,
+  ...) validates its input (shape ``(..., 3)``, finite) and works over leading axes with scipy's
+  ``Rotation`` or vectorised numpy; use it everywhere by default (:func:`rotation_matrix`, the
+  project's one Rodrigues, takes one vector);
+- the ``*_floats`` kernels (:func:`rotvec_difference_floats`, :func:`compose_rotvec_floats`,
+  :func:`closest_equivalent_floats`, :func:`angular_rates_floats`) take and return plain floats
+  and validate nothing. They are the hot path: the control loop and the references call them at
+  500 Hz, where numpy's per-call overhead on (3,) arrays costs more than the arithmetic. Use them
+  only where the caller has validated the input already (``contracts.check_pose``). The array API
+  sends single ``(3,)`` vectors through them too, so both sets give the same numbers.
 
 Conventions: ``R(r) = exp([r]x)``; angular velocity and acceleration are in the base frame
 (spatial), i.e. ``dR/dt = [w]x R``.
@@ -47,7 +56,7 @@ def _single(value, name: str) -> list[float] | None:
 # --- plain-float kernels for single vectors ------------------------------------------------
 
 
-def _closest_equivalent(rx: float, ry: float, rz: float, px: float, py: float, pz: float):
+def closest_equivalent_floats(rx: float, ry: float, rz: float, px: float, py: float, pz: float):
     """The equivalent of rotvec r (``r_hat * (|r| + 2 pi k)``) closest to p, as three floats."""
     angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
@@ -158,6 +167,27 @@ def _jacobian_coefficients_array(angle_sq: np.ndarray):
 # --- public API ------------------------------------------------------------------------------
 
 
+def rotation_matrix(rotvec, out: np.ndarray | None = None) -> np.ndarray:
+    """Rotation matrix (3, 3) of a rotation vector (3,) rad: Rodrigues' ``I + sin(a) K + (1 - cos a) K^2``
+    with ``K = [r / a]x`` and ``a = |r|``, no scipy object per call; written into ``out`` (3, 3) when
+    given. The one Rodrigues of the project (wrench frames, the leader's kinematics, the scripted
+    operator's geometry)."""
+    r = _single(rotvec, "rotvec")
+    if r is None:
+        raise ValueError(f"rotvec must have shape (3,) (rad), got {np.shape(rotvec)}")
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        matrix = np.eye(3)
+    else:
+        k = np.asarray(r, dtype=float) / angle
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        matrix = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+    if out is None:
+        return matrix
+    out[...] = matrix
+    return out
+
+
 def closest_rotvec(rotvec, reference) -> np.ndarray:
     """The rotation vector equivalent to ``rotvec`` (same rotation) closest to ``reference`` (rad).
 
@@ -168,7 +198,7 @@ def closest_rotvec(rotvec, reference) -> np.ndarray:
         raise ValueError(
             f"rotvec and reference must both have shape (3,), got {np.shape(rotvec)} and {np.shape(reference)}"
         )
-    return np.array(_closest_equivalent(*r, *p))
+    return np.array(closest_equivalent_floats(*r, *p))
 
 
 class RotvecUnwrapper:
@@ -213,7 +243,7 @@ def unwrap_rotvec(rotvecs) -> np.ndarray:
     px, py, pz = values[0]
     out_rows = [values[0]]
     for rx, ry, rz in values[1:]:
-        px, py, pz = _closest_equivalent(rx, ry, rz, px, py, pz)
+        px, py, pz = closest_equivalent_floats(rx, ry, rz, px, py, pz)
         out_rows.append((px, py, pz))
     out[:] = out_rows
     return out

@@ -7,9 +7,10 @@ import numpy as np
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from scipy.spatial.transform import Rotation
 
-from lerobot_ff.contracts import ACTION_KEYS
+from lerobot_ff.contracts import ACTION_KEYS, telemetry_path
 
 FPS = 30
+CONTROL_PERIOD_S = 0.002  # s, the controller's 500 Hz log
 IMAGE_SHAPE = (32, 32, 3)
 AXIS = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
 
@@ -147,3 +148,34 @@ def episode_labels(root: Path) -> dict[int, np.ndarray]:
         for index, action in zip(table["episode_index"], table["action"], strict=True):
             labels.setdefault(index, []).append(action)
     return {index: np.array(rows, dtype=np.float64) for index, rows in labels.items()}
+
+
+def write_reference_log(
+    root, episode_index: int, num_frames: int, phase: float, frame_action: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A 500 Hz log in the format control/ writes, starting just before frame 0 and ending after the
+    last; with ``frame_action`` (F, 7) it carries the identity of the episode ur_ff recorded it with
+    (``frame_t``, ``frame_action``), else it is a log of the format before lerobot-ff kept them."""
+    t = np.arange(-0.004, (num_frames - 1) / FPS + 0.02, CONTROL_PERIOD_S)
+    identity = {}
+    if frame_action is not None:
+        identity = {"frame_t": np.arange(num_frames) / FPS, "frame_action": frame_action.astype(np.float32)}
+    x_d = reference_pose(np.maximum(t, 0.0), phase)
+    zeros = np.zeros_like(x_d)
+    path = telemetry_path(root, episode_index)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(
+        path,
+        t=t,
+        x_d=x_d,
+        xd_d=zeros,
+        xdd_d=zeros,
+        x=x_d,
+        xd=zeros,
+        wrench=zeros,
+        command=zeros,
+        limit_flags=np.zeros(len(t), dtype=np.int64),
+        gripper_d=np.zeros(len(t)),
+        **identity,
+    )
+    return t, x_d

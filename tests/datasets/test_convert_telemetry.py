@@ -13,43 +13,12 @@ from tests.datasets.pose_datasets import (
     episode_labels,
     reference_pose,
     tree_digest,
+    write_reference_log,
 )
 
-CONTROL_PERIOD_S = 0.002
 FRAMES = 120
 PHASE = 0.5
 ACTION_NOISE_M = 0.002
-
-
-def write_reference_log(
-    root, episode_index: int, num_frames: int, phase: float, frame_action: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """A 500 Hz log in the format control/ writes, starting just before frame 0 and ending after the
-    last; with ``frame_action`` (F, 7) it carries the identity of the episode ur_ff recorded it with
-    (``frame_t``, ``frame_action``), else it is a log of the format before lerobot-ff kept them."""
-    t = np.arange(-0.004, (num_frames - 1) / FPS + 0.02, CONTROL_PERIOD_S)
-    identity = {}
-    if frame_action is not None:
-        identity = {"frame_t": np.arange(num_frames) / FPS, "frame_action": frame_action.astype(np.float32)}
-    x_d = reference_pose(np.maximum(t, 0.0), phase)
-    zeros = np.zeros_like(x_d)
-    path = telemetry_path(root, episode_index)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(
-        path,
-        t=t,
-        x_d=x_d,
-        xd_d=zeros,
-        xdd_d=zeros,
-        x=x_d,
-        xd=zeros,
-        wrench=zeros,
-        command=zeros,
-        limit_flags=np.zeros(len(t), dtype=np.int64),
-        gripper_d=np.zeros(len(t)),
-        **identity,
-    )
-    return t, x_d
 
 
 def sample_like_the_controller(labels: np.ndarray, start_pose: np.ndarray, t: np.ndarray) -> np.ndarray:

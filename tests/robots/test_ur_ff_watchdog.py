@@ -13,7 +13,7 @@ import pytest
 from lerobot_ff.control import ControlLoopError, DriverError
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff.drivers.rtde import RtdeDriver
-from tests.robots.test_ur_ff_robot import action, make_robot, pose_of, send_ramp, wait_for
+from tests.helpers.robots import pose_action, pose_of, rtde_robot, send_ramp, wait_for
 
 PLANT_TIME_CONSTANT_S = 1 / (2 * np.pi * 40.0)  # the fake's twist loop (VelocityPlant, 40 Hz)
 
@@ -44,7 +44,7 @@ class TickFreezer:
 def test_frozen_control_thread_leaves_the_robot_braking_within_the_watchdog_bound(
     fake_ur, tmp_path, interface
 ):
-    robot = make_robot(fake_ur, tmp_path, command_interface=interface, watchdog_min_frequency_hz=10.0)
+    robot = rtde_robot(fake_ur, tmp_path, command_interface=interface, watchdog_min_frequency_hz=10.0)
     robot.connect()
     try:
         assert ("setWatchdog", (10.0,)) in fake_ur.calls
@@ -72,14 +72,14 @@ def test_frozen_control_thread_leaves_the_robot_braking_within_the_watchdog_boun
         freezer.release()
         wait_for(lambda: not robot.runner.running)
         with pytest.raises(ControlLoopError, match="watchdog"):
-            robot.send_action(action(start))  # the failure is raised from the next action
+            robot.send_action(pose_action(start))  # the failure is raised from the next action
     finally:
         robot.disconnect()
 
 
 def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_path):
     """Why the watchdog: ur_rtde's script re-issues the last speedl, whatever its time argument."""
-    robot = make_robot(fake_ur, tmp_path, watchdog_min_frequency_hz=None)
+    robot = rtde_robot(fake_ur, tmp_path, watchdog_min_frequency_hz=None)
     robot.connect()
     try:
         assert "setWatchdog" not in fake_ur.names()
@@ -98,7 +98,7 @@ def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_pat
 
 
 def test_every_motion_command_kicks_the_watchdog(fake_ur, tmp_path):
-    robot = make_robot(fake_ur, tmp_path)
+    robot = rtde_robot(fake_ur, tmp_path)
     robot.connect()
     try:
         start = pose_of(robot.get_observation())
