@@ -30,6 +30,13 @@ GRIPPER_KEY = "gripper.pos"
 ACTION_KEYS: tuple[str, ...] = (*POSE_KEYS, GRIPPER_KEY)
 """Default layout of a flat action tensor."""
 
+ENVIRONMENT_STATE_KEYS: tuple[str, ...] = ("cube.x", "cube.y", "cube.z", "cube.rx", "cube.ry", "cube.rz")
+"""Simulation only (``ur_ff`` with ``sim_environment_state``): the cube's pose in the base frame,
+centre (m) and rotation vector (rad); a dataset stores them as ``observation.environment_state``."""
+
+ENVIRONMENT_STATE_FEATURE = "observation.environment_state"
+"""LeRobot's feature name of privileged, non-robot state (what ACT and diffusion accept instead of images)."""
+
 # --- the control-rate telemetry log ---------------------------------------------------------------
 
 TELEMETRY_DIR = "meta/ff_telemetry"

@@ -171,3 +171,30 @@ def test_lock_step_spline_at_500_hz_appends_every_control_point(tmp_path, caplog
         np.testing.assert_allclose(spline.point(spline.last_index), stored[-1])
     finally:
         robot.disconnect()
+
+
+def test_environment_state_is_the_cubes_pose_and_off_by_default(tmp_path):
+    from lerobot_ff.contracts import ENVIRONMENT_STATE_KEYS
+
+    assert not set(ENVIRONMENT_STATE_KEYS) & set(make(tmp_path).observation_features)
+    robot = make(tmp_path, sim_environment_state=True, sim_cameras={})
+    assert list(robot.observation_features)[-6:] == list(ENVIRONMENT_STATE_KEYS)
+    robot.connect()
+    try:
+        observation = robot.get_observation()
+        cube = np.array([observation[key] for key in ENVIRONMENT_STATE_KEYS])
+        truth = robot.driver.cube_pose()
+        assert np.allclose(cube[:3], truth[:3])
+        assert rotation_angle(cube[3:], truth[3:]) < 1e-9
+        assert 0.0 < cube[2] < 0.1  # resting on the table, not a placeholder
+        moved = truth[:3] + [0.05, -0.03, 0.0]
+        robot.driver.place_cube(moved)
+        observation = robot.get_observation()
+        assert np.allclose([observation[key] for key in ENVIRONMENT_STATE_KEYS[:3]], moved)
+    finally:
+        robot.disconnect()
+
+
+def test_environment_state_is_refused_on_hardware():
+    with pytest.raises(ValueError, match="sim_environment_state needs backend 'mujoco'"):
+        UrFfConfig(backend="rtde", sim_environment_state=True)

@@ -91,6 +91,9 @@ class UrFfConfig(RobotConfig):
         False  # True: control thread at wall-clock rate; False: each send_action steps one action period
     )
     sim_seed: int | None = None
+    sim_environment_state: bool = (
+        False  # add the cube's pose (contracts.ENVIRONMENT_STATE_KEYS) to the observation
+    )
 
     # Control-rate telemetry: episode_XXXXXX.npz per recorded episode into <dataset root>/meta/ff_telemetry
     # (lerobot-ff convert reads it there). A directory here replaces that, and a connection that records
@@ -130,6 +133,11 @@ class UrFfConfig(RobotConfig):
         if self.control_thread_priority is not None and not 1 <= self.control_thread_priority <= 99:
             raise ValueError(
                 f"control_thread_priority must be in 1..99 (SCHED_FIFO) or None, got {self.control_thread_priority}"
+            )
+        if self.sim_environment_state and self.backend != "mujoco":
+            raise ValueError(
+                "sim_environment_state needs backend 'mujoco': the cube's pose is privileged simulation "
+                f"state that no sensor of a real cell measures (backend is {self.backend!r})"
             )
         for name, size in self.sim_cameras.items():
             if len(size) != 2 or min(size) < 1:

@@ -49,7 +49,14 @@ from lerobot.utils.decorators import check_if_already_connected, check_if_not_co
 from lerobot.utils.errors import DeviceNotConnectedError
 
 from lerobot_ff import rendezvous
-from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS, check_pose, real_number
+from lerobot_ff.contracts import (
+    ENVIRONMENT_STATE_KEYS,
+    GRIPPER_KEY,
+    POSE_KEYS,
+    VELOCITY_KEYS,
+    check_pose,
+    real_number,
+)
 from lerobot_ff.control import (
     AdmittanceController,
     ControlLoop,
@@ -103,6 +110,7 @@ class UrFf(Robot):
         self.config = config
         self.limits = safety_limits(config)
         self._observed_rotvec = RotvecUnwrapper()  # observations stay continuous through |r| = pi
+        self._cube_rotvec = RotvecUnwrapper()  # likewise the cube's (sim_environment_state)
         self.cameras = make_cameras_from_configs(config.cameras) if config.backend == "rtde" else {}
         self.driver = None
         self.gripper = None
@@ -120,7 +128,12 @@ class UrFf(Robot):
 
     @property
     def _state_ft(self) -> dict[str, type]:
-        keys = [*POSE_KEYS, GRIPPER_KEY, *(VELOCITY_KEYS if self.config.observe_twist else ())]
+        keys = [
+            *POSE_KEYS,
+            GRIPPER_KEY,
+            *(VELOCITY_KEYS if self.config.observe_twist else ()),
+            *(ENVIRONMENT_STATE_KEYS if self.config.sim_environment_state else ()),
+        ]
         return dict.fromkeys(keys, float)
 
     @property
@@ -177,6 +190,7 @@ class UrFf(Robot):
             raise
         self._failure = None
         self._observed_rotvec.reset()
+        self._cube_rotvec.reset()
         self._last_pose = self._last_gripper = None
         self.episodes = EpisodeTelemetry(self.loop, self.config.telemetry_dir)
         if self._realtime:
@@ -349,6 +363,10 @@ class UrFf(Robot):
         observation[GRIPPER_KEY] = float(gripper)
         if self.config.observe_twist:
             observation.update(zip(VELOCITY_KEYS, twist.tolist(), strict=True))
+        if self.config.sim_environment_state:
+            cube = self.driver.cube_pose()
+            cube[3:] = self._cube_rotvec(cube[3:])
+            observation.update(zip(ENVIRONMENT_STATE_KEYS, cube.tolist(), strict=True))
         if self.config.backend == "mujoco":
             for name, size in self.config.sim_cameras.items():
                 observation[name] = self.driver.render(name, tuple(size))
