@@ -44,7 +44,10 @@ def _action_column(table: pa.Table, labels: Mapping[int, np.ndarray]) -> pa.Arra
     values = pa.array(
         rows.astype(action_type.value_type.to_pandas_dtype()).reshape(-1), action_type.value_type
     )
-    return pa.FixedSizeListArray.from_arrays(values, rows.shape[1])
+    if pa.types.is_fixed_size_list(action_type):  # as record() writes it
+        return pa.FixedSizeListArray.from_arrays(values, rows.shape[1])
+    offsets = pa.array(np.arange(0, rows.size + 1, rows.shape[1]), pa.int32())  # aggregate_datasets' lists
+    return pa.ListArray.from_arrays(offsets, values, type=action_type)
 
 
 def _rewrite_data_file(source: Path, target: Path, labels: Mapping[int, np.ndarray]) -> None:

@@ -47,6 +47,13 @@ CONTROLLERS: dict[str, Controller] = {
     "spline_acceleration": Controller("spline", True, "bspline", "spline, velocity + acceleration FF"),
 }
 BASELINE = "position"
+ROW_LABELS = {"ablation": "ablation: FF-trained, position-only rollout"}
+"""Labels of result rows that are no controller (the policy study's ablation)."""
+
+
+def label(name: str) -> str:
+    """The table and plot label of a controller, or of another row of a results file (its name)."""
+    return CONTROLLERS[name].label if name in CONTROLLERS else ROW_LABELS.get(name, name)
 
 
 @dataclass(frozen=True)

@@ -20,14 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_ff.experiments.episode import CONTROLLERS
+from lerobot_ff.experiments.episode import label as _label
 from lerobot_ff.experiments.stats import CONDITION_KEYS
+from lerobot_ff.experiments.stats import rank as _rank
 
 COLOURS = {
     "position": "tab:gray",
     "finite_difference": "tab:blue",
     "spline_velocity": "tab:orange",
     "spline_acceleration": "tab:green",
+    "ablation": "tab:red",
 }
 PANEL_WIDTH_IN = 4.2
 MIN_FIGURE_WIDTH_IN = 6.4  # one panel: room for the title and a two-column legend
@@ -46,16 +48,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def _rank(name: str) -> int:
-    """Position of a record's ``controller`` in tables and plots (unknown names last)."""
-    order = list(CONTROLLERS)
-    return order.index(name) if name in order else len(order)
-
-
-def _label(name: str) -> str:
-    return CONTROLLERS[name].label if name in CONTROLLERS else name
 
 
 def _colour(name: str) -> str:

@@ -2,7 +2,9 @@
 
 Works on the JSON records of :meth:`EpisodeResult.to_dict` (what a results file holds), so a
 report can be recomputed from a saved file. Completion times are those of successful episodes
-(as in the paper); the test is one-tailed: "this controller completes faster than the baseline".
+(as in the paper); the test is one-tailed: "this controller completes faster than the baseline",
+or, for a record whose ``welch_alternative`` is ``"greater"`` (the policy study's ablation), "slower".
+Controllers outside :data:`CONTROLLERS` (the policy study's rows) sort after them.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from lerobot_ff.experiments.episode import BASELINE, CONTROLLERS
+from lerobot_ff.experiments.episode import BASELINE, CONTROLLERS, label
 
 CONDITION_KEYS = ("rate_hz", "stiffness_n_per_m", "mass_kg")  # what a comparison holds fixed
 GROUP_KEYS = ("controller", *CONDITION_KEYS)
@@ -28,8 +30,13 @@ def groups(records: Iterable[dict]) -> dict[tuple, list[dict]]:
     grouped: dict[tuple, list[dict]] = {}
     for record in records:
         grouped.setdefault(group_key(record), []).append(record)
+    return dict(sorted(grouped.items(), key=lambda item: (item[0][1:], rank(item[0][0]))))
+
+
+def rank(controller: str) -> int:
+    """Position of a controller (or study row) in tables and plots: :data:`CONTROLLERS` order, others last."""
     order = list(CONTROLLERS)
-    return dict(sorted(grouped.items(), key=lambda item: (item[0][1:], order.index(item[0][0]))))
+    return order.index(controller) if controller in order else len(order)
 
 
 def completion_times(records: Iterable[dict]) -> np.ndarray:
@@ -40,11 +47,19 @@ def completion_times(records: Iterable[dict]) -> np.ndarray:
 def welch_less(sample: np.ndarray, baseline: np.ndarray) -> tuple[float, float]:
     """(t, p) of Welch's one-tailed t-test that ``sample``'s mean is below ``baseline``'s; NaN with
     fewer than two values on either side."""
+    return welch_test(sample, baseline, "less")
+
+
+def welch_test(sample: np.ndarray, baseline: np.ndarray, alternative: str) -> tuple[float, float]:
+    """(t, p) of Welch's one-tailed t-test that ``sample``'s mean is below (``alternative="less"``)
+    or above (``"greater"``) ``baseline``'s; NaN with fewer than two values on either side."""
     from scipy import stats
 
+    if alternative not in ("less", "greater"):
+        raise ValueError(f"alternative must be 'less' or 'greater', got {alternative!r}")
     if len(sample) < 2 or len(baseline) < 2:
         return math.nan, math.nan
-    result = stats.ttest_ind(sample, baseline, equal_var=False, alternative="less")
+    result = stats.ttest_ind(sample, baseline, equal_var=False, alternative=alternative)
     return float(result.statistic), float(result.pvalue)
 
 
@@ -57,9 +72,10 @@ def _mean_std(values: np.ndarray) -> tuple[float | None, float | None]:
 
 def summarise(records: Iterable[dict]) -> list[dict]:
     """One summary per (controller, condition): counts, success rate, completion time mean / std
-    (s, sample std), transfer RMS error mean / std (m), insertion force peak mean / max (N), and
-    Welch's t and p against the baseline controller of the same condition (None for the baseline
-    itself, or without a baseline)."""
+    (s, sample std) and variance (s^2), transfer RMS error mean / std (m), insertion force peak
+    mean / max (N), and Welch's t and one-tailed p against the baseline controller of the same
+    condition (None for the baseline itself, or without a baseline), in the direction its records'
+    ``welch_alternative`` names ("less" when they name none)."""
     grouped = groups(records)
     summaries = []
     for key, members in grouped.items():
@@ -70,9 +86,10 @@ def summarise(records: Iterable[dict]) -> list[dict]:
         )
         forces = np.array([r["insertion_force_peak_n"] for r in members], dtype=float)
         t_stat = p_value = None
+        alternative = members[0].get("welch_alternative") or "less"
         baseline = grouped.get((BASELINE, *condition))
         if controller != BASELINE and baseline is not None:
-            t, p = welch_less(times, completion_times(baseline))
+            t, p = welch_test(times, completion_times(baseline), alternative)
             t_stat, p_value = (None, None) if math.isnan(t) else (t, p)
         completion_mean, completion_std = _mean_std(times)
         rms_mean, rms_std = _mean_std(rms)
@@ -84,12 +101,14 @@ def summarise(records: Iterable[dict]) -> list[dict]:
                 "success_rate": len(times) / len(members),
                 "completion_mean_s": completion_mean,
                 "completion_std_s": completion_std,
+                "completion_var_s2": None if completion_std is None else completion_std**2,
                 "transfer_rms_mean_m": rms_mean,
                 "transfer_rms_std_m": rms_std,
                 "force_peak_mean_n": float(forces.mean()),
                 "force_peak_max_n": float(forces.max()),
                 "welch_t_vs_baseline": t_stat,
                 "welch_p_vs_baseline": p_value,
+                "welch_alternative": alternative,
             }
         )
     return summaries
@@ -119,7 +138,7 @@ def format_table(summaries: list[dict]) -> str:
         )
         force = f"{s['force_peak_mean_n']:.2f} / {s['force_peak_max_n']:.2f}"
         lines.append(
-            f"{s['rate_hz']:>7g} {s['stiffness_n_per_m']:>6g} {CONTROLLERS[s['controller']].label:<37} "
+            f"{s['rate_hz']:>7g} {s['stiffness_n_per_m']:>6g} {label(s['controller']):<37} "
             f"{s['episodes']:>3} {s['success_rate']:>7.0%} {completion:>13} {rms:>16} {force:>14} "
             f"{fmt(s['welch_t_vs_baseline'], '.2f'):>8} {fmt(s['welch_p_vs_baseline'], '.2g'):>10}"
         )
@@ -155,9 +174,8 @@ def markdown_table(summaries: list[dict]) -> str:
             if s["welch_t_vs_baseline"] is None
             else f"{s['welch_t_vs_baseline']:.2f}, {s['welch_p_vs_baseline']:.2g}"
         )
-        label = CONTROLLERS[s["controller"]].label if s["controller"] in CONTROLLERS else s["controller"]
         lines.append(
-            f"| {s['rate_hz']:g} | {s['stiffness_n_per_m']:g} | {label} | {s['success_rate']:.0%} "
+            f"| {s['rate_hz']:g} | {s['stiffness_n_per_m']:g} | {label(s['controller'])} | {s['success_rate']:.0%} "
             f"| {'–' if mean is None else f'{mean:.2f} ± {std:.2f}'} | {fmt(ratio, '.2f')} "
             f"| {'–' if rms is None else f'{rms * 1e3:.2f} ± {s["transfer_rms_std_m"] * 1e3:.2f}'} "
             f"| {s['force_peak_mean_n']:.1f} / {s['force_peak_max_n']:.1f} | {welch} |"

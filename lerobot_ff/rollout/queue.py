@@ -173,4 +173,3 @@ class ConsumedDelayEstimator:
 
     def estimate(self) -> int:
         return max(self._recent, default=0)
-

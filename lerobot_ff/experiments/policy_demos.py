@@ -1,0 +1,216 @@
+"""The policy study's demonstrations: the scripted operator recorded through LeRobot's ``record()``.
+
+One trial per episode: each episode is its own ``record()`` call (the first creates the dataset,
+the next ones ``resume`` it), so every episode starts from ``reset_scene(seed)`` with the robot at
+home, as the rollouts do. The robot is ``ur_ff`` on the lock-step MuJoCo backend with
+``sim_environment_state`` (the cube's pose, stored in ``observation.state`` by ``record()`` and
+split into ``observation.environment_state`` afterwards by
+:func:`lerobot_ff.datasets.environment_state.split_environment_state`).
+
+Which seeds: a demonstration is worth recording only if the operator succeeds with both
+controllers. :func:`screen_seeds` runs each candidate seed once per controller with
+:func:`~lerobot_ff.experiments.episode.run_episode` (seconds of CPU) and keeps the seeds where
+both succeeded; the episode then lasts until ``tail_s`` after the slower of the two completions
+(``record()`` runs an episode for a fixed time, paced by the wall clock), so the demonstration
+ends shortly after the cube went through the hole instead of showing the operator going after it
+again.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
+
+RECORD_SLACK_S = 0.5  # s of wall time record() gets beyond a demonstration's duration
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """One trial to record: the scene and operator ``seed`` and how long to record it (s)."""
+
+    seed: int
+    duration_s: float
+
+
+def screen_seeds(
+    candidates: Sequence[int],
+    controllers: Sequence[str],
+    wanted: int,
+    rate_hz: float,
+    stiffness_n_per_m: float,
+    mass_kg: float,
+    timeout_s: float,
+    tail_s: float,
+    max_duration_s: float | None = None,
+    progress: bool = True,
+) -> list[Demonstration]:
+    """The first ``wanted`` seeds of ``candidates`` where the scripted operator succeeds with every
+    controller of ``controllers``, each with its recording time (s): the slowest completion plus
+    ``tail_s``, at most ``max_duration_s`` (a smoke run's cut), rounded up to a whole frame.
+    ValueError when fewer seeds qualify."""
+    import sys
+
+    from tqdm import tqdm
+
+    chosen: list[Demonstration] = []
+    bar = tqdm(total=wanted, desc="Screening demo seeds", unit="seed", disable=not progress, file=sys.stdout)
+    with bar:
+        for seed in candidates:
+            results = [
+                run_episode(
+                    EpisodeConfig(
+                        controller=controller,
+                        rate_hz=rate_hz,
+                        stiffness_n_per_m=stiffness_n_per_m,
+                        mass_kg=mass_kg,
+                        seed=seed,
+                        timeout_s=timeout_s,
+                    )
+                )
+                for controller in controllers
+            ]
+            if all(result.success for result in results):
+                duration = max(result.completion_time_s for result in results) + tail_s
+                frames = math.ceil(min(duration, max_duration_s or duration) * rate_hz)
+                chosen.append(Demonstration(seed=int(seed), duration_s=frames / rate_hz))
+                bar.update()
+                if len(chosen) == wanted:
+                    return chosen
+    raise ValueError(
+        f"only {len(chosen)} of {len(candidates)} candidate seeds succeed with {list(controllers)}; "
+        f"{wanted} demonstrations were asked for"
+    )
+
+
+def record_config(
+    root: Path,
+    repo_id: str,
+    controller: str,
+    demonstration: Demonstration,
+    rate_hz: float,
+    stiffness_n_per_m: float,
+    mass_kg: float,
+    resume: bool,
+):
+    """lerobot-record's configuration of one demonstration: ``ur_ff`` (MuJoCo, lock-step, the
+    environment state on, no cameras) with ``controller``'s reference mode, ``ff_scripted``."""
+    from lerobot.configs.dataset import DatasetRecordConfig
+    from lerobot.scripts.lerobot_record import RecordConfig
+
+    from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
+    from lerobot_ff.robots.ur_ff import UrFfConfig
+    from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
+
+    mode = CONTROLLERS[controller]
+    return RecordConfig(
+        robot=UrFfConfig(
+            backend="mujoco",
+            reference_mode=mode.reference_mode,
+            acceleration_feedforward=mode.acceleration_feedforward,
+            action_fps=rate_hz,
+            stiffness_translation=stiffness_n_per_m,
+            mass_translation=mass_kg,
+            sim_seed=demonstration.seed,
+            sim_environment_state=True,
+            telemetry_dir=str(root / "meta" / "ff_telemetry"),
+            id="policy_study",
+        ),
+        teleop=FfScriptedConfig(
+            rate_hz=rate_hz, action_space=mode.action_space, seed=demonstration.seed, id="policy_study"
+        ),
+        dataset=DatasetRecordConfig(
+            repo_id=repo_id,
+            single_task=TASK_DESCRIPTION,
+            root=root,
+            fps=round(rate_hz),
+            episode_time_s=demonstration.duration_s,
+            reset_time_s=0,
+            num_episodes=1,
+            video=False,
+            push_to_hub=False,
+            no_stamp=True,
+        ),
+        play_sounds=False,
+        resume=resume,
+    )
+
+
+def record_demonstrations(
+    root: Path,
+    repo_id: str,
+    controller: str,
+    demonstrations: Sequence[Demonstration],
+    rate_hz: float,
+    stiffness_n_per_m: float,
+    mass_kg: float,
+    log: Path,
+    progress: bool = True,
+    bar_position: int = 0,
+    attempts: int = 3,
+) -> list[dict]:
+    """Record ``demonstrations`` into a new dataset at ``root`` with ``controller`` (a key of
+    :data:`CONTROLLERS` whose action space is pose targets); what LeRobot prints goes to ``log``.
+
+    ``record()`` paces its loop by the wall clock and ends an episode after ``episode_time_s`` of
+    wall time, so on a CPU too busy to keep up with real time an episode gets fewer frames (less
+    simulated time) than asked for. Each demonstration is therefore recorded into a dataset of its
+    own, re-recorded (up to ``attempts`` times) while it comes out short, and the parts are joined
+    by LeRobot's ``aggregate_datasets``, each part's telemetry renamed to its episode index.
+    Returns one ``{"seed", "frames", "frames_wanted", "attempts"}`` per demonstration."""
+    import sys
+
+    from lerobot.datasets.aggregate import aggregate_datasets
+    from lerobot.scripts.lerobot_record import record
+    from tqdm import tqdm
+
+    from lerobot_ff.contracts import telemetry_path
+    from lerobot_ff.demo import _stderr_to
+
+    if CONTROLLERS[controller].action_space != "pose":
+        raise ValueError(f"demonstrations are recorded as pose targets; {controller!r} sends control points")
+    if round(rate_hz) != rate_hz:
+        raise ValueError(f"a dataset's fps is an integer, got rate_hz = {rate_hz}")
+    parts = root.parent / f".{root.name}.parts"
+    for folder in (root, parts):
+        if folder.exists():
+            shutil.rmtree(folder)
+    report, roots = [], []
+    bar = tqdm(
+        total=sum(round(demo.duration_s * rate_hz) for demo in demonstrations),
+        desc=f"Recording {controller}",
+        unit="frame",
+        disable=not progress,
+        file=sys.stdout,  # standard error goes to the log
+        position=bar_position,
+    )
+    with bar, _stderr_to(log):
+        for number, demonstration in enumerate(demonstrations):
+            wanted = round(demonstration.duration_s * rate_hz)
+            part = parts / f"{number:05d}"
+            for attempt in range(1, attempts + 1):  # noqa: B007 (reported after the loop)
+                if part.exists():
+                    shutil.rmtree(part)
+                config = record_config(
+                    part, repo_id, controller, demonstration, rate_hz, stiffness_n_per_m, mass_kg, False
+                )
+                # the loop's first frame (connecting, the first parquet write) eats into its wall time
+                config.dataset.episode_time_s = demonstration.duration_s + RECORD_SLACK_S
+                frames = record(config).meta.total_frames
+                if frames >= wanted:
+                    break
+            report.append(
+                {"seed": demonstration.seed, "frames": frames, "frames_wanted": wanted, "attempts": attempt}
+            )
+            roots.append(part)
+            bar.update(wanted)
+        aggregate_datasets([repo_id] * len(roots), repo_id, roots=roots, aggr_root=root)
+    for number, part in enumerate(roots):
+        telemetry_path(root, number).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(telemetry_path(part, 0), telemetry_path(root, number))
+    shutil.rmtree(parts)
+    return report
