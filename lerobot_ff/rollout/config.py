@@ -30,6 +30,4 @@ class FFRTCInferenceConfig(RTCInferenceConfig):
         if self.queue_threshold < 1:
             raise ValueError(f"queue_threshold must be >= 1 (actions), got {self.queue_threshold}")
         if self.rtc.execution_horizon < 1:
-            raise ValueError(
-                f"rtc.execution_horizon must be >= 1 (actions), got {self.rtc.execution_horizon}"
-            )
+            raise ValueError(f"rtc.execution_horizon must be >= 1 (actions), got {self.rtc.execution_horizon}")

@@ -187,11 +187,7 @@ class FFRTCInferenceEngine(stock_rtc.RTCInferenceEngine):
                     continue
                 consecutive_errors = 0
                 inferences += 1
-                if (
-                    warmup_required
-                    and inferences >= warmup_required
-                    and not self._compile_warmup_done.is_set()
-                ):
+                if warmup_required and inferences >= warmup_required and not self._compile_warmup_done.is_set():
                     self._compile_warmup_done.set()
                     logger.info("Compile warmup complete (%d inferences)", inferences)
         except Exception as exc:

@@ -173,3 +173,4 @@ class ConsumedDelayEstimator:
 
     def estimate(self) -> int:
         return max(self._recent, default=0)
+
