@@ -14,7 +14,7 @@ __version__ = "0.1.0"
 from lerobot_ff import processors  # noqa: E402,F401
 from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
 from lerobot_ff.robots import ur_ff  # noqa: E402,F401
-from lerobot_ff.rollout.hook import install_when_rollout_loads  # noqa: E402
 from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401
+from lerobot_ff.rollout.hook import install_when_rollout_loads  # noqa: E402
 
 install_when_rollout_loads()
