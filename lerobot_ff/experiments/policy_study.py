@@ -598,15 +598,19 @@ def is_study(document: dict) -> bool:
     return str(document.get("experiment", "")).startswith(EXPERIMENT)
 
 
-def write_report(document: dict, output_dir: Path) -> dict[str, Path]:
-    """``table_ii.md`` and the plots (cumulative success, completion times, seam jumps) of a study's
-    results document into ``output_dir``."""
+def write_report(document: dict, output_dir: Path, plots: bool = True) -> dict[str, Path]:
+    """``table_ii.md`` and (``plots``) the plots (cumulative success, completion times, seam
+    jumps) of a study's results document into ``output_dir``; the files by name."""
     from lerobot_ff.experiments.plots import plot_all
 
+    output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     table = output_dir / TABLE_FILE
     table.write_text(table_ii(document["summary"]) + "\n")
-    return {"table": table, **{path.stem: path for path in plot_all(document, output_dir)}}
+    files = {"table": table}
+    if plots:
+        files.update({path.stem: path for path in plot_all(document, output_dir)})
+    return files
 
 
 def run_study(config: PolicyStudyConfig) -> tuple[dict, dict[str, Path]]:

@@ -4,7 +4,9 @@
 ``results.json`` per job) are merged (:func:`lerobot_ff.experiments.results.merge_results`) into
 ``PATH/results.json``, and their Rerun files into ``PATH/tracking.rrd`` (``rerun rrd merge``). The
 statistics are always recomputed from the episodes (so a file edited or merged by hand is reported
-consistently); plots go next to the results unless ``--output-dir`` says otherwise.
+consistently); plots go next to the results unless ``--output-dir`` says otherwise. A policy
+study's file (:mod:`lerobot_ff.experiments.policy_study`) gets its own table, Table II beside the
+paper's (``table_ii.md``), and its plots.
 """
 
 from __future__ import annotations
@@ -40,10 +42,15 @@ def report(
 ) -> tuple[dict, dict[str, Path]]:
     """Load (or merge and write) the results at ``path`` and draw their plots; returns the document
     and the files written by name (``results`` and ``rerun`` when merged, one per plot)."""
+    from lerobot_ff.experiments import policy_study
     from lerobot_ff.experiments.plots import plot_all
-    from lerobot_ff.experiments.results import RESULTS_FILE, load_results, write_results
+    from lerobot_ff.experiments.results import RESULTS_FILE, load_results, read_results, write_results
     from lerobot_ff.experiments.sweep import RERUN_FILE
 
+    single = path / RESULTS_FILE if path.is_dir() else path
+    if single.is_file() and policy_study.is_study(read_results(single, required=())):
+        document, _ = load_results(single, policy_study.STUDY_EPISODE_KEYS, policy_study.summarise_study)
+        return document, policy_study.write_report(document, output_dir or single.parent, plots)
     document, sources = load_results(path, allow_incomplete=allow_incomplete)
     if not document["episodes"]:
         raise ValueError(f"{path} holds no episodes")
@@ -72,6 +79,7 @@ def merge_recordings(paths: list[Path], output: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lerobot_ff.experiments.policy_study import is_study, table_ii
     from lerobot_ff.experiments.stats import format_table
 
     try:
@@ -86,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"merged {len(shards)} shards ({len(document['episodes'])} episodes{note}) into {files['results']}"
         )
-    print(format_table(document["summary"]))
+    print(table_ii(document["summary"]) if is_study(document) else format_table(document["summary"]))
     for kind, path in files.items():
         if kind != "results":
             print(f"wrote {path}" + (f"  (open with: rerun {path})" if kind == "rerun" else ""))

@@ -1,0 +1,189 @@
+"""The policy study (lerobot_ff.experiments.policy_study): its statistics, metrics, caching,
+training command and report on synthetic records, and (slow) the quick preset end to end."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lerobot_ff.experiments.policy_study import (
+    PAPER_TABLE_II,
+    ROWS,
+    PolicyStudyConfig,
+    cached,
+    mark_done,
+    stage_key,
+    summarise_study,
+    table_ii,
+    train_command,
+    velocity_jumps,
+)
+from lerobot_ff.experiments.results import results_document, write_results
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def study_records(times: dict[str, list[float | None]]) -> list[dict]:
+    """Trial records of the rows in ``times`` (None: a failed trial), as rollouts write them."""
+    records = []
+    for row, values in times.items():
+        for seed, value in enumerate(values):
+            records.append(
+                {
+                    "index": len(records),
+                    "controller": row,
+                    "welch_alternative": ROWS[row].welch_alternative,
+                    "rate_hz": 15.0,
+                    "stiffness_n_per_m": 500.0,
+                    "mass_kg": 5.0,
+                    "seed": seed,
+                    "timeout_s": 20.0,
+                    "success": value is not None,
+                    "completion_time_s": value,
+                    "transfer_rms_error_m": 0.002,
+                    "insertion_force_peak_n": 10.0 + seed,
+                    "seam_velocity_jump_mean_mps": 0.05 if row != "spline_velocity" else 0.001,
+                    "interior_velocity_jump_mean_mps": 0.01,
+                    "sim_time_s": value or 20.0,
+                }
+            )
+    return records
+
+
+TIMES = {
+    "position": [7.0, 7.5, 8.0, 7.2, 7.8, None],
+    "finite_difference": [6.0, 6.2, 6.1, 5.9, 6.3, 6.0],
+    "ablation": [9.5, 10.2, 9.9, 10.5, None, None],
+}
+
+
+def test_the_ablation_is_tested_for_an_increase_and_the_others_for_a_decrease():
+    by_row = {s["controller"]: s for s in summarise_study(study_records(TIMES))}
+    assert list(by_row) == ["position", "finite_difference", "ablation"]  # the ablation after the controllers
+    fd, ablation = by_row["finite_difference"], by_row["ablation"]
+    assert (
+        fd["welch_alternative"] == "less"
+        and fd["welch_t_vs_baseline"] < 0
+        and fd["welch_p_vs_baseline"] < 0.01
+    )
+    assert ablation["welch_alternative"] == "greater"
+    assert ablation["welch_t_vs_baseline"] > 0 and ablation["welch_p_vs_baseline"] < 0.01
+    assert by_row["position"]["successes"] == 5 and by_row["position"]["success_rate"] == pytest.approx(5 / 6)
+    assert by_row["position"]["completion_var_s2"] == pytest.approx(np.var([7.0, 7.5, 8.0, 7.2, 7.8], ddof=1))
+    assert fd["seam_jump_mean_mps"] == pytest.approx(0.05)
+
+
+def test_table_ii_puts_the_papers_numbers_beside_ours_with_the_direction_of_each_test():
+    table = table_ii(summarise_study(study_records(TIMES)))
+    rows = {line.split("|")[1].strip(): line for line in table.splitlines() if line.startswith("| ")}
+    assert "yes (increase)" in rows["ablation: FF-trained, position-only rollout"]
+    assert "yes (decrease)" in rows["finite-difference velocity FF"]
+    assert "10.01, 6.10, 49, 7.47, < 0.001" in rows["ablation: FF-trained, position-only rollout"]
+    assert f"{PAPER_TABLE_II['position'][0]:.2f}" in rows["position only (baseline)"]
+    assert "83% (5/6)" in rows["position only (baseline)"]
+
+
+def test_velocity_jumps_separate_chunk_seams_from_the_other_frames():
+    rate_hz, period, frames = 10.0, 5, 20
+    t = np.arange(0, frames / rate_hz, 0.002)
+    velocity = np.zeros((len(t), 6))
+    for k in range(frames):  # a velocity step of 0.01 m/s at every frame, of 0.1 m/s at every seam
+        step = 0.1 if k and k % period == 0 else 0.01
+        velocity[t >= k / rate_hz - 1e-9, 0] += step
+    seams, interior = velocity_jumps({"t": t, "xd_d": velocity}, frames, rate_hz, period)
+    assert seams == pytest.approx(0.1) and interior == pytest.approx(0.01)
+
+
+def test_stages_are_cached_by_their_settings(tmp_path):
+    config = PolicyStudyConfig()
+    settings = config.train_settings("spline")
+    assert not cached(tmp_path, settings)
+    mark_done(tmp_path, settings)
+    assert cached(tmp_path, settings)
+    other = PolicyStudyConfig(steps=config.steps + 1).train_settings("spline")
+    assert not cached(tmp_path, other) and stage_key(other) != stage_key(settings)
+    # what the demonstrations do not depend on leaves their key alone
+    assert PolicyStudyConfig(steps=1, trials=3).demo_settings() == config.demo_settings()
+
+
+def test_training_is_stock_lerobot_train_with_the_configs_policy_overrides(tmp_path):
+    config = PolicyStudyConfig(
+        policy_type="diffusion", policy={"n_action_steps": 8, "use_amp": False}, steps=7
+    )
+    command = train_command(config, "position", tmp_path / "data", tmp_path / "run")
+    assert command[1:3] == ["-m", "lerobot.scripts.lerobot_train"]
+    for arg in (
+        "--policy.type=diffusion",
+        "--policy.n_action_steps=8",
+        "--policy.use_amp=false",
+        "--steps=7",
+    ):
+        assert arg in command
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"rows": ["finite_difference"]}, "baseline"),
+        ({"rows": ["nope", "position"]}, "rows"),
+        ({"trials": 0}, "trials"),
+    ],
+)
+def test_config_refuses_bad_values(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        PolicyStudyConfig(**kwargs)
+
+
+def test_lerobot_ff_report_redraws_a_studys_table_and_plots(tmp_path):
+    from lerobot_ff.experiments.report import report
+
+    records = study_records(TIMES)
+    path = write_results(
+        results_document("policy_study", {}, records, summarise_study(records)), tmp_path / "results.json"
+    )
+    document, files = report(path)
+    assert {"table", "cumulative_success", "completion_times", "seam_jumps"} <= set(files)
+    assert files["table"].read_text().startswith("| row | mean s |")
+    assert {s["controller"] for s in document["summary"]} == set(TIMES)
+
+
+@pytest.mark.slow
+def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(tmp_path):
+    """Recording, conversion, three lerobot-train runs, rollouts of every row, the report; then a
+    re-run that takes the datasets and checkpoints from the cache."""
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
+
+    def run(out: str) -> dict:
+        command = [
+            sys.executable, "-m", "lerobot_ff.experiments.policy_study",
+            "--config-dir", str(REPO / "configs" / "experiments"), "--config-name", "policy_study_quick",
+            f"hydra.run.dir={tmp_path / out}", f"cache_dir={tmp_path / 'cache'}", "progress=false",
+        ]  # fmt: skip
+        done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600, cwd=tmp_path)
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        return json.loads((tmp_path / out / "results.json").read_text())
+
+    first = run("first")
+    assert [s["controller"] for s in first["summary"]] == list(ROWS)
+    assert all(s["episodes"] == 2 for s in first["summary"])
+    assert first["run"]["policies_trained"] == ["position", "finite_difference", "spline"]
+    assert not first["run"]["datasets_from_cache"]
+    for name in ("table_ii.md", "cumulative_success.png", "completion_times.png"):
+        assert (tmp_path / "first" / name).stat().st_size > 0
+    datasets = {name: Path(root) for name, root in first["run"]["datasets"].items()}
+    info = json.loads((datasets["spline"] / "meta" / "info.json").read_text())
+    assert info["features"]["observation.environment_state"]["names"][:3] == ["cube.x", "cube.y", "cube.z"]
+    assert len(info["features"]["observation.state"]["names"]) == 7
+    assert info["total_episodes"] == 2
+    assert len(list((datasets["position"] / "meta" / "ff_telemetry").glob("episode_*.npz"))) == 2
+
+    second = run("second")
+    assert second["run"]["datasets_from_cache"] and second["run"]["policies_trained"] == []
+    assert [e["seed"] for e in second["episodes"]] == [e["seed"] for e in first["episodes"]]
