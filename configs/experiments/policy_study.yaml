@@ -18,22 +18,24 @@ stiffness_n_per_m: 500
 mass_kg: 5
 # training: stock lerobot-train, the same for the three datasets
 policy_type: act
-policy:                  # --policy.<key>=<value>: a small state-based ACT (no images)
-  chunk_size: 20
-  n_action_steps: 10
-  dim_model: 256
-  dim_feedforward: 1024
+policy:                  # --policy.<key>=<value>: a small state-based ACT (no images, no VAE)
+  chunk_size: 20         # 1.33 s at 15 Hz
+  n_action_steps: 10     # a new chunk every 10 frames (the seams)
+  dim_model: 128
+  dim_feedforward: 512
+  n_heads: 4
   n_encoder_layers: 2
   n_decoder_layers: 1
-  n_vae_encoder_layers: 2
-steps: 3000
-batch_size: 32
+  use_vae: false         # the operator's demonstrations are one mode per state
+  optimizer_lr: 1.0e-4   # ACT's 1e-5 is for 100k-step runs
+steps: 800               # what the 60 min budget leaves on a shared 2-core CPU (docs/EXPERIMENTS.md)
+batch_size: 16
 train_seed: 1000
-torch_threads: 2
+torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU
 # rollouts
 rows: [position, finite_difference, spline_velocity, spline_acceleration, ablation]
 trials: 50
 first_seed: 0
 timeout_s: 20
-workers: 2
+workers: 3               # processes for the recordings, trainings and rollouts
 cache_dir: outputs/policy_study/cache

@@ -18,6 +18,7 @@ policy:
   n_decoder_layers: 1
   n_vae_encoder_layers: 1
   latent_dim: 8
+  use_vae: true
 steps: 5
 batch_size: 4
 trials: 2

@@ -27,6 +27,7 @@ from pathlib import Path
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
 
 RECORD_SLACK_S = 0.5  # s of wall time record() gets beyond a demonstration's duration
+MAX_STRETCH = 2.0  # at most this many seconds of wall time per second of demonstration
 
 
 @dataclass(frozen=True)
@@ -159,7 +160,9 @@ def record_demonstrations(
     ``record()`` paces its loop by the wall clock and ends an episode after ``episode_time_s`` of
     wall time, so on a CPU too busy to keep up with real time an episode gets fewer frames (less
     simulated time) than asked for. Each demonstration is therefore recorded into a dataset of its
-    own, re-recorded (up to ``attempts`` times) while it comes out short, and the parts are joined
+    own, re-recorded (up to ``attempts`` times) while it comes out short, each time with more wall
+    time (by the shortfall, kept for the next ones: a longer tail after the completion when the
+    CPU speeds up again, at most ``MAX_STRETCH`` s per s), and the parts are joined
     by LeRobot's ``aggregate_datasets``, each part's telemetry renamed to its episode index.
     Returns one ``{"seed", "frames", "frames_wanted", "attempts"}`` per demonstration."""
     import sys
@@ -188,6 +191,7 @@ def record_demonstrations(
         file=sys.stdout,  # standard error goes to the log
         position=bar_position,
     )
+    stretch = 1.0  # wall time record() gets per second of demonstration, learnt from short attempts
     with bar, _stderr_to(log):
         for number, demonstration in enumerate(demonstrations):
             wanted = round(demonstration.duration_s * rate_hz)
@@ -199,12 +203,19 @@ def record_demonstrations(
                     part, repo_id, controller, demonstration, rate_hz, stiffness_n_per_m, mass_kg, False
                 )
                 # the loop's first frame (connecting, the first parquet write) eats into its wall time
-                config.dataset.episode_time_s = demonstration.duration_s + RECORD_SLACK_S
+                config.dataset.episode_time_s = demonstration.duration_s * stretch + RECORD_SLACK_S
                 frames = record(config).meta.total_frames
                 if frames >= wanted:
                     break
+                stretch = min(MAX_STRETCH, stretch * 1.1 * wanted / max(frames, 1))
             report.append(
-                {"seed": demonstration.seed, "frames": frames, "frames_wanted": wanted, "attempts": attempt}
+                {
+                    "seed": demonstration.seed,
+                    "frames": frames,
+                    "frames_wanted": wanted,
+                    "attempts": attempt,
+                    "wall_per_sim_s": stretch,
+                }
             )
             roots.append(part)
             bar.update(wanted)

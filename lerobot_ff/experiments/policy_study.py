@@ -309,34 +309,49 @@ def _cli(value) -> str:
 def trainings(
     config: PolicyStudyConfig, roots: dict[str, Path], log_dir: Path
 ) -> tuple[dict[str, Path], list]:
-    """``dataset -> pretrained_model`` folder of the three policies, trained unless cached; and the
+    """``dataset -> pretrained_model`` folder of the three policies, trained unless cached (up to
+    ``workers`` lerobot-train processes at a time, ``torch_threads`` threads each); and the
     datasets trained in this run."""
     from tqdm import tqdm
 
     needed = sorted({ROWS[row].dataset for row in config.rows}, key=DATASETS.index)
-    models, trained = {}, []
-    env = {**os.environ, "OMP_NUM_THREADS": str(config.torch_threads), "HF_HUB_OFFLINE": "1"}
-    for dataset in tqdm(needed, desc="Training (lerobot-train)", unit="policy", disable=not config.progress):
+    models, pending = {}, []
+    threads = str(config.torch_threads)
+    env = {**os.environ, "OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads, "HF_HUB_OFFLINE": "1"}
+    for dataset in needed:
         settings = config.train_settings(dataset)
         folder = Path(config.cache_dir) / "train" / f"{dataset}_{stage_key(settings)}"
         models[dataset] = folder / "run" / "checkpoints" / "last" / "pretrained_model"
-        if cached(folder, settings):
-            continue
-        if folder.exists():
-            shutil.rmtree(folder)
-        folder.mkdir(parents=True)
-        log = log_dir / f"train_{dataset}.log"
-        with log.open("w") as out:
-            done = subprocess.run(
-                train_command(config, dataset, roots[dataset], folder / "run"),
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                env=env,
-            )
-        if done.returncode != 0:
-            raise RuntimeError(f"lerobot-train of the {dataset} policy failed; see {log}")
-        mark_done(folder, settings)
-        trained.append(dataset)
+        if not cached(folder, settings):
+            pending.append((dataset, folder, settings))
+    trained = [dataset for dataset, _, _ in pending]
+    bar = tqdm(
+        total=len(pending), desc="Training (lerobot-train)", unit="policy", disable=not config.progress
+    )
+    running: list[tuple[subprocess.Popen, str, Path, dict, Path]] = []
+    with bar:
+        while pending or running:
+            while pending and len(running) < config.workers:
+                dataset, folder, settings = pending.pop(0)
+                if folder.exists():
+                    shutil.rmtree(folder)
+                folder.mkdir(parents=True)
+                log = log_dir / f"train_{dataset}.log"
+                with log.open("w") as out:
+                    process = subprocess.Popen(
+                        train_command(config, dataset, roots[dataset], folder / "run"),
+                        stdout=out,
+                        stderr=subprocess.STDOUT,
+                        env=env,
+                    )
+                running.append((process, dataset, folder, settings, log))
+            process, dataset, folder, settings, log = running.pop(0)
+            if process.wait() != 0:
+                for other, *_ in running:
+                    other.kill()
+                raise RuntimeError(f"lerobot-train of the {dataset} policy failed; see {log}")
+            mark_done(folder, settings)
+            bar.update()
     return models, trained
 
 
