@@ -531,9 +531,17 @@ def rollout_jobs(
     ]
 
 
-def rollouts(config: PolicyStudyConfig, jobs: list[RolloutJob]) -> list[dict]:
-    """Every job's trial records, in job order, a bar over the trials."""
+def rollouts(config: PolicyStudyConfig, jobs: list[RolloutJob], journal: Path | None = None) -> list[dict]:
+    """Every job's trial records, in job order, a bar over the trials; each finished job's records
+    are also appended to ``journal`` (JSON lines) as they come, so a run stopped early leaves them."""
+    from concurrent.futures import as_completed
+
     from tqdm import tqdm
+
+    def keep(records: list[dict]) -> None:
+        if journal is not None:
+            with journal.open("a") as out:
+                out.writelines(json.dumps(record) + "\n" for record in records)
 
     total = sum(len(job.seeds) for job in jobs)
     bar = tqdm(total=total, desc="Rollouts", unit="trial", disable=not config.progress, file=sys.stdout)
@@ -542,14 +550,15 @@ def rollouts(config: PolicyStudyConfig, jobs: list[RolloutJob]) -> list[dict]:
             results = []
             for job in jobs:
                 results.append(rollout(job))
+                keep(results[-1])
                 bar.update(len(job.seeds))
         else:
             with ProcessPoolExecutor(max_workers=config.workers, mp_context=get_context("spawn")) as pool:
-                futures = [pool.submit(rollout, job) for job in jobs]
-                for future in futures:
-                    future.result()
-                    bar.update(len(jobs[futures.index(future)].seeds))
-                results = [future.result() for future in futures]
+                futures = {pool.submit(rollout, job): number for number, job in enumerate(jobs)}
+                for future in as_completed(futures):
+                    keep(future.result())
+                    bar.update(len(jobs[futures[future]].seeds))
+                results = [future.result() for future in sorted(futures, key=futures.get)]
     return [record for records in results for record in records]
 
 
@@ -644,7 +653,9 @@ def run_study(config: PolicyStudyConfig) -> tuple[dict, dict[str, Path]]:
     models, trained = trainings(config, roots, log_dir)
     timings["training_s"] = time.perf_counter() - stage
     stage = time.perf_counter()
-    records = rollouts(config, rollout_jobs(config, models, roots))
+    journal = output_dir / "rollouts.jsonl"
+    journal.unlink(missing_ok=True)
+    records = rollouts(config, rollout_jobs(config, models, roots), journal)
     timings["rollouts_s"] = time.perf_counter() - stage
     timings["wall_time_s"] = time.perf_counter() - started
     episodes = [{"index": index, **record} for index, record in enumerate(records)]
