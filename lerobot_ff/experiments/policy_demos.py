@@ -161,8 +161,9 @@ def record_demonstrations(
     wall time, so on a CPU too busy to keep up with real time an episode gets fewer frames (less
     simulated time) than asked for. Each demonstration is therefore recorded into a dataset of its
     own, re-recorded (up to ``attempts`` times) while it comes out short, each time with more wall
-    time (by the shortfall, kept for the next ones: a longer tail after the completion when the
-    CPU speeds up again, at most ``MAX_STRETCH`` s per s), and the parts are joined
+    time (by the shortfall, at most ``MAX_STRETCH`` s per s), kept for the next ones and lowered
+    again when they come out long (a long episode is a longer tail after the completion), and the
+    parts are joined
     by LeRobot's ``aggregate_datasets``, each part's telemetry renamed to its episode index.
     Returns one ``{"seed", "frames", "frames_wanted", "attempts"}`` per demonstration."""
     import sys
@@ -205,9 +206,12 @@ def record_demonstrations(
                 # the loop's first frame (connecting, the first parquet write) eats into its wall time
                 config.dataset.episode_time_s = demonstration.duration_s * stretch + RECORD_SLACK_S
                 frames = record(config).meta.total_frames
+                # the wall time per simulated second this attempt needed, 10 % spare, for the next one
+                needed = stretch * 1.1 * wanted / max(frames, 1)
                 if frames >= wanted:
+                    stretch = max(1.0, min(stretch, needed))  # the CPU sped up: shorter tails again
                     break
-                stretch = min(MAX_STRETCH, stretch * 1.1 * wanted / max(frames, 1))
+                stretch = min(MAX_STRETCH, needed)
             report.append(
                 {
                     "seed": demonstration.seed,
