@@ -21,3 +21,39 @@ RESULTS = Path(__file__).resolve().parents[2] / "docs" / "policy_study" / "resul
 def rows() -> tuple[dict[str, dict], str]:
     document, _ = load_results(RESULTS, STUDY_EPISODE_KEYS, summarise_study)
     return {s["controller"]: s for s in document["summary"]}, table_ii(document["summary"])
+
+# Measured by the full study of docs/EXPERIMENTS.md (50 demonstrations per dataset, ACT d=128 without
+# VAE, 1200 steps of batch 16 on the shared CPU, 50 trials per row): no row succeeded in any trial
+# (0/50 each), so there is no completion time to test. The policies are undertrained: 1200 steps
+# are 0.7 epochs of the 28k frames, L1 loss 0.2 (normalised); they rarely lift the cube.
+UNDERTRAINED = "measured: 0/50 successes in every row (1200 training steps on the shared CPU; docs/EXPERIMENTS.md)"
+
+
+@pytest.mark.xfail(strict=True, reason=UNDERTRAINED)
+def test_the_finite_difference_policy_is_faster_than_the_baseline(rows):
+    by_row, table = rows
+    p = by_row["finite_difference"]["welch_p_vs_baseline"]
+    assert p is not None and p < 0.05, table
+
+
+@pytest.mark.xfail(strict=True, reason=UNDERTRAINED)
+def test_the_ablation_is_slower_than_the_baseline(rows):
+    by_row, table = rows
+    assert by_row["ablation"]["welch_alternative"] == "greater"
+    p = by_row["ablation"]["welch_p_vs_baseline"]
+    assert p is not None and p < 0.05, table
+
+
+@pytest.mark.xfail(strict=True, reason=UNDERTRAINED)
+def test_every_row_succeeds_at_least_80_percent_of_its_trials(rows):
+    by_row, table = rows
+    assert all(s["success_rate"] >= 0.8 for s in by_row.values()), table
+
+
+def test_the_full_study_ran_every_row_50_times_on_one_list_of_seeds(rows):
+    by_row, table = rows
+    assert list(by_row) == ["position", "finite_difference", "spline_velocity", "spline_acceleration", "ablation"]
+    assert all(s["episodes"] >= 50 for s in by_row.values()), table
+    document, _ = load_results(RESULTS, STUDY_EPISODE_KEYS, summarise_study)
+    seeds = {row: sorted(e["seed"] for e in document["episodes"] if e["controller"] == row) for row in by_row}
+    assert len({tuple(s) for s in seeds.values()}) == 1
