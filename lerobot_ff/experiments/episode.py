@@ -170,10 +170,26 @@ def make_devices(config: EpisodeConfig):
     return robot, teleop
 
 
-def run_episode(config: EpisodeConfig) -> EpisodeResult:
-    """Run one episode in lock-step until success or ``config.timeout_s`` of simulated time."""
+def send_and_check(robot, action: dict) -> tuple[bool, str | None]:
+    """Send one action to a lock-step ``ur_ff`` (one action period of simulation); returns whether
+    the episode is over (the task succeeded, or a safety stop) and the stop's message."""
     from lerobot_ff.control import ControlLoopError
 
+    try:
+        robot.send_action(action)
+    except ControlLoopError as exc:  # a safety stop ends the episode as a failure
+        return True, str(exc)
+    return bool(robot.driver.task_state()["success"]), None
+
+
+def episode_end(robot, t0: float) -> tuple[dict, float, dict[str, np.ndarray]]:
+    """At an episode's end: the task monitor's state, the simulated time since ``t0`` (s) and the
+    control-rate telemetry from ``t0``."""
+    return robot.driver.task_state(), robot.now() - t0, robot.loop.telemetry.arrays(t0)
+
+
+def run_episode(config: EpisodeConfig) -> EpisodeResult:
+    """Run one episode in lock-step until success or ``config.timeout_s`` of simulated time."""
     robot, teleop = make_devices(config)
     error = None
     try:
@@ -186,17 +202,11 @@ def run_episode(config: EpisodeConfig) -> EpisodeResult:
             phase = teleop.operator.phase.value
             if not phases or phases[-1][1] != phase:
                 phases.append((robot.now() - t0, phase))
-            try:
-                robot.send_action(action)
-            except ControlLoopError as exc:  # a safety stop ends the episode as a failure
-                error = str(exc)
-                break
-            if robot.driver.task_state()["success"]:
+            over, error = send_and_check(robot, action)
+            if over:
                 break
         wall = time.perf_counter() - wall
-        task = robot.driver.task_state()
-        sim_time = robot.now() - t0
-        telemetry = robot.loop.telemetry.arrays(t0)
+        task, sim_time, telemetry = episode_end(robot, t0)
     finally:
         robot.disconnect()
         teleop.disconnect()

@@ -60,7 +60,14 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_ff.experiments.episode import BASELINE, CONTROLLERS, label, tracking_rms_m
+from lerobot_ff.experiments.episode import (
+    BASELINE,
+    CONTROLLERS,
+    episode_end,
+    label,
+    send_and_check,
+    tracking_rms_m,
+)
 from lerobot_ff.experiments.results import RESULTS_FILE
 
 EXPERIMENT = "policy_study"
@@ -398,7 +405,6 @@ def rollout(job: RolloutJob) -> list[dict]:
     from lerobot.utils.feature_utils import build_dataset_frame
 
     from lerobot_ff.contracts import ENVIRONMENT_STATE_KEYS
-    from lerobot_ff.control import ControlLoopError
     from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
     from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
@@ -465,17 +471,11 @@ def rollout(job: RolloutJob) -> list[dict]:
                     TASK_DESCRIPTION,
                     robot.name,
                 )
-                try:
-                    robot.send_action(make_robot_action(action, meta.features))
-                except ControlLoopError as exc:  # a safety stop ends the trial as a failure
-                    error = str(exc)
-                    break
-                if robot.driver.task_state()["success"]:
+                over, error = send_and_check(robot, make_robot_action(action, meta.features))
+                if over:
                     break
             wall = time.perf_counter() - wall
-            task = robot.driver.task_state()
-            sim_time = robot.now() - t0
-            telemetry = robot.loop.telemetry.arrays(t0)
+            task, sim_time, telemetry = episode_end(robot, t0)
         finally:
             robot.disconnect()
         seam, interior = velocity_jumps(telemetry, frames, job.rate_hz, period)
