@@ -118,6 +118,9 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
         False  # True: control thread at wall-clock rate; False: each send_action steps one action period
     )
     sim_seed: int | None = None
+    sim_environment_state: bool = (
+        False  # add the cube's pose (contracts.ENVIRONMENT_STATE_KEYS) to the observation
+    )
 
     # Control-rate telemetry: episode_XXXXXX.npz per recorded episode into <dataset root>/meta/ff_telemetry
     # (lerobot-ff convert reads it there). A directory here replaces that, and a connection that records
@@ -159,6 +162,11 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
                 f"control_thread_priority must be in 1..99 (SCHED_FIFO) or None, got {self.control_thread_priority}"
             )
         check_watchdog_frequency(self.watchdog_min_frequency_hz, self.control_rate_hz)
+        if self.sim_environment_state and self.backend != "mujoco":
+            raise ValueError(
+                "sim_environment_state needs backend 'mujoco': the cube's pose is privileged simulation "
+                f"state that no sensor of a real cell measures (backend is {self.backend!r})"
+            )
         for name, size in self.sim_cameras.items():
             if len(size) != 2 or min(size) < 1:
                 raise ValueError(f"sim_cameras[{name!r}] must be (width, height) in pixels, got {size}")

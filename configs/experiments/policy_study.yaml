@@ -1,0 +1,41 @@
+# The paper's policy study (Table II, cumulative success) in simulation; docs/EXPERIMENTS.md.
+#   python -m lerobot_ff.experiments.policy_study --config-dir configs/experiments --config-name policy_study
+# Smoke run of the pipeline (tiny counts, checks nothing about the claim): --config-name policy_study_quick
+# Recorded datasets and trained checkpoints are cached under cache_dir by a hash of their settings:
+# a re-run with the same settings skips them (delete the folder to redo them).
+defaults:
+  - policy_study_schema
+  - _self_
+
+name: policy_study
+# demonstrations: the scripted operator through record(), the same seeds with both controllers
+demonstrations: 50       # episodes per dataset (one trial each)
+demo_first_seed: 1000    # screened from here; rollouts use seeds first_seed .. (disjoint)
+demo_candidates: 200
+tail_s: 1.0              # s recorded after the slower controller's completion
+rate_hz: 15              # dataset fps = action rate = spline knot rate
+stiffness_n_per_m: 500
+mass_kg: 5
+# training: stock lerobot-train, the same for the three datasets
+policy_type: act
+policy:                  # --policy.<key>=<value>: a small state-based ACT (no images, no VAE)
+  chunk_size: 20         # 1.33 s at 15 Hz
+  n_action_steps: 10     # a new chunk every 10 frames (the seams)
+  dim_model: 128
+  dim_feedforward: 512
+  n_heads: 4
+  n_encoder_layers: 2
+  n_decoder_layers: 1
+  use_vae: false         # the operator's demonstrations are one mode per state
+  optimizer_lr: 1.0e-4   # ACT's 1e-5 is for 100k-step runs
+steps: 1200              # what the 60 min budget leaves on a shared 2-core CPU (docs/EXPERIMENTS.md)
+batch_size: 16
+train_seed: 1000
+torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU
+# rollouts
+rows: [position, finite_difference, spline_velocity, spline_acceleration, ablation]
+trials: 50
+first_seed: 0
+timeout_s: 20
+workers: 3               # processes for the recordings, trainings and rollouts
+cache_dir: outputs/policy_study/cache
