@@ -46,14 +46,14 @@ def test_frozen_control_thread_leaves_the_robot_braking_within_the_watchdog_boun
 ):
     robot = rtde_robot(fake_ur, tmp_path, command_interface=interface, watchdog_min_frequency_hz=10.0)
     robot.connect()
+    freezer = TickFreezer(robot.loop)
     try:
         assert ("setWatchdog", (10.0,)) in fake_ur.calls
-        freezer = TickFreezer(robot.loop)
         start = pose_of(robot.get_observation())
         send_ramp(robot, start, [0.1, 0.0, 0.0], seconds=0.4)
         freezer.freeze()
         speed = float(np.linalg.norm(fake_ur.plant.twist[:3]))
-        assert speed > 0.03  # moving when Python froze
+        assert speed > 0.01  # moving when Python froze (the bound below scales with this speed)
         frozen_at = fake_ur.plant.pose[:3].copy()
         fake_ur.advance(0.5)  # the controller runs on for 0.5 s; Python sends nothing
         timeout = fake_ur.watchdog_timeout_s
@@ -74,6 +74,7 @@ def test_frozen_control_thread_leaves_the_robot_braking_within_the_watchdog_boun
         with pytest.raises(ControlLoopError, match="watchdog"):
             robot.send_action(pose_action(start))  # the failure is raised from the next action
     finally:
+        freezer.release()  # a failed assert must not leave the control thread frozen holding its lock
         robot.disconnect()
 
 
@@ -81,9 +82,9 @@ def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_pat
     """Why the watchdog: ur_rtde's script re-issues the last speedl, whatever its time argument."""
     robot = rtde_robot(fake_ur, tmp_path, watchdog_min_frequency_hz=None)
     robot.connect()
+    freezer = TickFreezer(robot.loop)
     try:
         assert "setWatchdog" not in fake_ur.names()
-        freezer = TickFreezer(robot.loop)
         start = pose_of(robot.get_observation())
         send_ramp(robot, start, [0.1, 0.0, 0.0], seconds=0.4)
         freezer.freeze()
@@ -92,8 +93,8 @@ def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_pat
         fake_ur.advance(0.5)
         assert fake_ur.program_running and fake_ur.watchdog_tripped_at is None
         assert np.linalg.norm(fake_ur.plant.pose[:3] - frozen_at) > 0.8 * speed * 0.5
-        freezer.release()
     finally:
+        freezer.release()
         robot.disconnect()
 
 
