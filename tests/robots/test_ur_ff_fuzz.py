@@ -69,3 +69,57 @@ def test_fuzzed_actions_keep_every_limit_on_every_tick(robots, mode, sequence, t
     assert fuzz.reach(robot, goal, stream, seconds=2.5) < 5e-3  # it keeps working
     audit = auditor()
     assert audit.total_breaches == 0, (audit.breaches, audit.peaks)
+
+
+# A wall turn with a rotation, found by `lerobot-ff bench fuzz` (position mode, seed 0, action 19,593):
+# from rest at this TCP pose (m, rotation vector rad; joints about (-1.39, -1.24, 1.11, -1.44, -1.59,
+# 0.19) rad, reached from home) the target lies beyond z_max and turns the tool by about 0.36 rad.
+WALL_TURN_START = np.array([-0.23893794, 0.59409596, 0.36733385, -3.13427551, 0.02388983, -0.02667929])
+WALL_TURN_ACTION = {
+    "x.pos": -0.35,
+    "y.pos": 0.5360933825075082,
+    "z.pos": 0.55,
+    "rx.pos": 2.7939795876937135,
+    "ry.pos": 0.06812025401354718,
+    "rz.pos": -0.028101630005374544,
+    "gripper.pos": 0.7659988305919387,
+}
+
+
+@pytest.fixture(scope="module")
+def wall_turn_audit():
+    """The audit of the ticks of that wall turn on a fresh lock-step robot in position mode."""
+    robot = fuzz.make_robot("position")
+    try:
+        assert fuzz.reach(robot, WALL_TURN_START, stream=False, seconds=2.0) < 1e-4
+        auditor = fuzz.Auditor(robot)
+        auditor.restart()
+        fuzz.wall_turn(robot, WALL_TURN_ACTION, stream=False)
+        return auditor()
+    finally:
+        robot.disconnect()
+
+
+def test_wall_turn_with_rotation_commands_keep_every_limit(wall_turn_audit):
+    """The command side of the case below holds: speed, acceleration and the reference in the box."""
+    breaches = {name: count for name, count in wall_turn_audit.breaches.items() if name != "workspace"}
+    assert sum(breaches.values()) == 0, (breaches, wall_turn_audit.peaks)
+    assert wall_turn_audit.peaks["reference_outside_box_m"] <= fuzz.BOX_TOLERANCE_M
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "issue 11.2 does not hold for the measured TCP of the MuJoCo arm: here 0.543 mm beyond z_max "
+        "(7 ticks > 0.5 mm) from rest, 2.07 mm in the fuzz run where the arm was moving when the turn "
+        "began (bench fuzz on main: 4.08 / 3.97 / 1.04 / 1.45 mm in position / finite_difference / "
+        "spline / stream per 100,000 actions). The commands keep every limit (test above); the arm does "
+        "not follow them: the elbow runs at the pi rad/s joint speed limit (joint rates scaled), the "
+        "shoulder and elbow torques saturate at 150 N m, the measured TCP lags the servo targets' TCP by "
+        "up to 2 mm and the braking curve, computed from the measured TCP, lets the servo targets cross "
+        "the wall. Braking from the servo targets' TCP (the position the arm will reach) gave 0.145 mm "
+        "here; ramping the rotation at 15 rad/s^2 instead of speedL's 5 made it worse (0.835 mm)."
+    ),
+)
+def test_wall_turn_with_rotation_keeps_the_measured_tcp_in_the_box(wall_turn_audit):
+    assert wall_turn_audit.peaks["tcp_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, wall_turn_audit.peaks
