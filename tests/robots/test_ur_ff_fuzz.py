@@ -117,8 +117,10 @@ def test_wall_turn_with_rotation_commands_keep_every_limit(wall_turn_audit):
         "not follow them: the elbow runs at the pi rad/s joint speed limit (joint rates scaled), the "
         "shoulder and elbow torques saturate at 150 N m, the measured TCP lags the servo targets' TCP by "
         "up to 2 mm and the braking curve, computed from the measured TCP, lets the servo targets cross "
-        "the wall. Braking from the servo targets' TCP (the position the arm will reach) gave 0.145 mm "
-        "here; ramping the rotation at 15 rad/s^2 instead of speedL's 5 made it worse (0.835 mm)."
+        "the wall. Tried: braking from the servo targets' TCP (the position the arm will reach) gave "
+        "0.145 mm here but over 30,000 fuzz actions (position, seed 0) 193 ticks outside, up to 1.11 mm "
+        "(before: 84 ticks, 2.07 mm): after saturating, the arm overshoots its own servo targets; ramping "
+        "the rotation at 15 rad/s^2 instead of speedL's 5 made this case worse (0.835 mm)."
     ),
 )
 def test_wall_turn_with_rotation_keeps_the_measured_tcp_in_the_box(wall_turn_audit):
