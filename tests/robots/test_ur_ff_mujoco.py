@@ -151,6 +151,35 @@ def test_all_zero_first_action_holds_the_measured_pose(tmp_path, mode, caplog):
         robot.disconnect()
 
 
+def test_an_all_zero_stream_pose_is_no_sample(tmp_path, caplog):
+    """Stream mode: an all-zero feed_stream pose is dropped (it was clipped onto the box corner with the
+    tool flipped and drove the gripper into the fixture, 132.9 N, in the fuzz benchmark); zeros alone
+    let the stream go stale and the robot rests where it was, and a real sample moves it again."""
+    robot = make(tmp_path, reference_mode="stream", sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    zero = np.zeros(6)
+    try:
+        start = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        with caplog.at_level("INFO", logger="lerobot_ff.robots.ur_ff.ur_ff"):
+            for _ in range(60):  # 2 s of simulated time
+                robot.feed_stream(None, zero)
+                robot.send_action({GRIPPER_KEY: 0.0})
+        held = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        assert np.linalg.norm(held[:3] - start[:3]) < 1e-3
+        assert rotation_angle(held[3:], start[3:]) < 1e-3
+        assert len([r for r in caplog.records if "all-zero stream pose" in r.getMessage()]) == 1
+        target = start.copy()
+        target[2] += 0.02
+        for _ in range(30):
+            robot.feed_stream(None, target)
+            robot.feed_stream(None, zero)  # interleaved zeros change nothing
+            robot.send_action({GRIPPER_KEY: 0.0})
+        reached = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        assert np.linalg.norm(reached[:3] - target[:3]) < 3e-3
+    finally:
+        robot.disconnect()
+
+
 def test_lock_step_spline_at_500_hz_appends_every_control_point(tmp_path, caplog):
     """One action per control tick (action_fps = control rate): each of 3,000 control points is a knot
     of its own. The float driver clock used to put 1 in 3,000 a hair before its knot, where it

@@ -16,7 +16,8 @@ rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validat
 - a position outside the workspace box is clipped onto it and a gripper value outside [0, 1] is
   clipped; the returned action is what was accepted;
 - an all-zero pose (0.6.1's RTC queue zero-pads its prefix; the base origin is unreachable) is
-  read as "no new target": the previous accepted action is repeated;
+  read as "no new target": the previous accepted action is repeated (before any, the measured pose
+  is held); in stream mode an all-zero ``feed_stream`` pose is dropped as no sample;
 - extra observation keys that lerobot-rollout sends when it returns home are ignored;
 - a loaded policy trained for another action space or recording controller is refused
   (:mod:`lerobot_ff.robots.ur_ff.policy_guard`; ``allow_mismatched_policy`` runs it);
@@ -109,6 +110,7 @@ class UrFf(Robot):
         self._last_pose: np.ndarray | None = None  # last accepted pose target / control point
         self._last_gripper: float | None = None
         self._coalescing = False  # spline mode: points replaced since the reference last restarted
+        self._zero_stream_noted = False  # stream mode: an all-zero sample was logged once
         self._sim_ticks_due = 0.0
 
     # --- features --------------------------------------------------------------------------
@@ -402,7 +404,13 @@ class UrFf(Robot):
         pose = check_pose(pose, "stream pose")
         gripper = None if gripper is None else real_number(gripper, "gripper")
         t = self.driver.now() if t is None else real_number(t, "t")
-        self.loop.update_reference(t, self._clip_to_workspace(pose))
+        if np.any(pose):
+            self.loop.update_reference(t, self._clip_to_workspace(pose))
+        elif not self._zero_stream_noted:
+            # As in send_action: the base origin is no target. The sample is dropped, so a stream of
+            # zeros goes stale and the robot comes to rest where it is.
+            self._zero_stream_noted = True
+            logger.info("%s: an all-zero stream pose is no sample: dropped (the stream goes stale)", self)
         if gripper is not None:
             self.loop.set_gripper(gripper)
 
