@@ -7,7 +7,9 @@ such privileged state as ``observation.environment_state``: :func:`split_environ
 writes a copy of the dataset where ``observation.state`` keeps the robot's entries and
 ``observation.environment_state`` holds the named ones. Per-dimension statistics (min, max, mean,
 std, quantiles) are per entry, so both features' statistics are the source's, sliced: nothing is
-recomputed. Telemetry, tasks and everything else are copied byte for byte.
+recomputed. The telemetry logs' frame identity (``frame_state``: each frame's ``observation.state``
+as recorded) is split the same way, so a log still matches its episode (the converter compares
+them bit for bit); tasks and everything else are copied byte for byte.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from lerobot_ff.contracts import ENVIRONMENT_STATE_FEATURE, ENVIRONMENT_STATE_KEYS
+from lerobot_ff.contracts import ENVIRONMENT_STATE_FEATURE, ENVIRONMENT_STATE_KEYS, TELEMETRY_DIR
 from lerobot_ff.datasets.source import EPISODES_DIR, INFO_PATH, STATS_PATH
 from lerobot_ff.datasets.writer import _move_into_place
 
@@ -44,6 +46,23 @@ def _columns(column: pa.ChunkedArray, indices: list[int]) -> pa.Array:
     rows = np.stack(column.to_numpy(zero_copy_only=False)) if len(column) else np.zeros((0, 1))
     values = rows[:, indices].astype(np.float32)
     return pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1), pa.float32()), len(indices))
+
+
+def _split_logged_states(folder: Path, width: int, kept: list[int]) -> None:
+    """Keep the ``kept`` entries of every telemetry log's ``frame_state`` (F, ``width``) in ``folder``."""
+    for path in sorted(folder.glob("*.npz")):
+        with np.load(path, allow_pickle=False) as data:
+            rows = {name: data[name] for name in data.files}
+        states = rows.get("frame_state")
+        if states is None:
+            continue
+        if states.ndim != 2 or states.shape[1] != width:
+            raise ValueError(
+                f"{path}: frame_state has shape {states.shape}, the dataset's {STATE_FEATURE} has {width} entries"
+            )
+        rows["frame_state"] = states[:, kept]
+        with path.open("wb") as f:  # the staging copy's file, written as the control loop writes logs
+            np.savez(f, **rows)
 
 
 def split_environment_state(
@@ -97,6 +116,7 @@ def split_environment_state(
                     f"stats/{ENVIRONMENT_STATE_FEATURE}/{statistic}", pa.array([pick(r, moved) for r in rows])
                 )
             pq.write_table(table, path)
+        _split_logged_states(staging / TELEMETRY_DIR, len(state["names"]), kept)
         stats_path = staging / STATS_PATH
         stats = json.loads(stats_path.read_text())
         source = stats.pop(STATE_FEATURE)

@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset
 
-from lerobot_ff.contracts import ACTION_KEYS, ENVIRONMENT_STATE_FEATURE, ENVIRONMENT_STATE_KEYS
+from lerobot_ff.contracts import (
+    ACTION_KEYS,
+    ENVIRONMENT_STATE_FEATURE,
+    ENVIRONMENT_STATE_KEYS,
+    telemetry_path,
+)
+from lerobot_ff.control.telemetry import save_rows
 from lerobot_ff.datasets.environment_state import split_environment_state
+from lerobot_ff.datasets.telemetry import episode_mismatch, load_reference_log
 
 STATE_NAMES = [*ACTION_KEYS, *ENVIRONMENT_STATE_KEYS]  # what record() stores for sim_environment_state
 
@@ -55,3 +62,32 @@ def test_a_state_without_the_cube_or_already_split_is_refused(recorded, tmp_path
     out = split_environment_state(root, tmp_path / "b")
     with pytest.raises(ValueError, match="already has"):
         split_environment_state(out, tmp_path / "c")
+
+
+def test_the_telemetry_logs_frame_states_are_split_too_so_a_log_still_matches_its_episode(recorded, tmp_path):
+    """The converter takes a log for its episode only if its frames' actions and observation.state
+    are the episode's bit for bit: after the split the logged 13-entry states must be the 7 kept."""
+    root, states = recorded
+    per_episode = states.reshape(2, 12, 13)
+    for index, episode in enumerate(per_episode):
+        save_rows(
+            telemetry_path(root, index),
+            {
+                "t": np.arange(3) * 0.002,
+                "x_d": np.zeros((3, 6)),
+                "frame_t": np.arange(12) / 15,
+                "frame_action": episode[:, :7],
+                "frame_state": episode,
+            },
+        )
+    out = split_environment_state(root, tmp_path / "out")
+    dataset = LeRobotDataset("test/env_state", root=out)
+    for index in range(len(per_episode)):
+        log = load_reference_log(telemetry_path(out, index))
+        assert log.frame_state.shape == (12, 7)
+        frames = [dataset[index * 12 + k] for k in range(12)]
+        stored_actions = np.stack([f["action"].numpy() for f in frames])
+        stored_states = np.stack([f["observation.state"].numpy() for f in frames])
+        assert episode_mismatch(log, stored_actions, stored_states, 15, list(range(6))) is None
+        with np.load(telemetry_path(root, index)) as source:  # the source's logs are untouched
+            assert source["frame_state"].shape == (12, 13)
