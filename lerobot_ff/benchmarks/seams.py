@@ -1,27 +1,37 @@
 """``lerobot-ff bench seams``: reference velocity and acceleration jumps at RTC chunk seams versus
 inside chunks, LeRobot 0.6.1's ``rtc`` queue logic versus ``ff_rtc``'s, in ``finite_difference`` and
-``spline`` mode.
+``spline`` mode, on the simulated ``ur_ff``.
 
-What is real and what stands in: the queues, delays and prefixes are the real classes of both
-engines (stock: ``ActionQueue``, ``LatencyTracker``'s maximum, ``_normalize_prev_actions_length``,
-``merge(real_delay=ceil(latency * fps))``, ``get()`` returning None on an empty queue;
-ff_rtc: :class:`FFActionQueue`, :class:`ConsumedDelayEstimator`, :func:`rtc_prefix`), the prefix
-weights are LeRobot's ``RTCProcessor.get_prefix_weights``, and the references are lerobot_ff's
-(``make_reference``, sampled at 500 Hz as ``ur_ff``'s control loop samples them). The policy is a
-stand-in: each chunk is the demonstration's target motion from where the observed robot is in it
-(the motion time of the last executed action, carried as a 7th action column), off by
-a per-chunk error (a smooth random offset, what two consecutive chunks of a learned policy disagree
-by), then pulled towards the prefix with the prefix weights in quantile-normalised space (ideal
-inpainting, the limit RTC guidance approaches). Inference runs lock-step: the first computation
-takes ``COLD_S`` (cold start), later ones ``LATENCY_S`` with jitter; the robot executes one action
-per period meanwhile (none before the first chunk; ``floor(latency * fps + U(0, 1))`` periods, the
-control loop's phase against the computation). No trained π0.5 and no MuJoCo dynamics: the
-numbers are about the *reference* the controller tracks and feeds forward.
+What is real: the queues, delays and prefixes are the real classes of both engines (stock:
+``ActionQueue``, ``LatencyTracker``'s maximum, ``_normalize_prev_actions_length``,
+``merge(real_delay=ceil(latency * fps))``, ``get()`` returning None on an empty queue; ff_rtc:
+:class:`FFActionQueue` (an empty queue repeats the last executed action),
+:class:`ConsumedDelayEstimator`, :func:`rtc_prefix`), the prefix weights are LeRobot's
+``RTCProcessor.get_prefix_weights``, and the executed actions go to the robot: a lock-step MuJoCo
+``ur_ff`` (default gains and limits, ``action_fps`` 15) through ``send_action`` (pose keys; in
+spline mode the same keys carry control points), each advancing one action period of 500 Hz
+control. When the engine has no action, nothing is sent, as lerobot-rollout sends nothing, and
+:meth:`UrFf.step_without_action` runs the period's control ticks (what the real-time control thread
+does meanwhile). Every number comes from the robot's control telemetry: the reference twist
+``xd_d``, its acceleration ``xdd_d`` and the measured TCP twist ``xd`` of every tick.
 
-Per action period the largest tick-to-tick change of the reference twist (m/s, linear part) and of
-its acceleration (m/s^2) is measured; a period is a *seam* period when it is among the first
-:data:`SEAM_PERIODS` periods after a new chunk's first action (a spline point shapes four
-segments), otherwise *inside*.
+What stands in: the policy. Each chunk is the demonstration's target motion, starting at the
+robot's measured start pose (:func:`motion`), from where the executed actions are in it (the motion
+time of the last executed action, carried as a 7th action column), off by a per-chunk error (a
+smooth random offset, what two consecutive chunks of a learned policy disagree by), then pulled
+towards the prefix with the prefix weights in quantile-normalised space (ideal inpainting, the
+limit RTC guidance approaches). Inference runs lock-step: the first computation takes ``COLD_S``
+(cold start), later ones ``LATENCY_S`` with jitter; the robot executes one action per period
+meanwhile (none before the first chunk; ``floor(latency * fps + U(0, 1))`` periods, the control
+loop's phase against the computation).
+
+Per action period (its 33 or 34 ticks) the largest tick-to-tick change of the reference twist
+(m/s, linear part), of its acceleration (m/s^2) and of the measured TCP twist (m/s, linear part) is
+measured; a period is a *seam* period when it is among the first :data:`SEAM_PERIODS` periods
+after a new chunk's first action (a spline point shapes four segments), otherwise *inside*. The
+first :data:`STARTUP_S` after the first executed action are neither. Also reported: the largest
+TCP position error after the start-up, and the ticks on which a speed, step, acceleration or
+workspace limit shaped the command.
 """
 
 from __future__ import annotations
@@ -32,7 +42,10 @@ import numpy as np
 import torch
 
 from lerobot_ff.benchmarks.report import machine_info, write_report
-from lerobot_ff.trajectory.reference import make_reference
+from lerobot_ff.contracts import POSE_KEYS
+from lerobot_ff.control import TelemetryLog
+from lerobot_ff.control.safety import Limit
+from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
 FPS = 15.0  # Hz: actions, knots (sim_rollout_pi05_rtc*.yaml)
 CONTROL_HZ = 500.0
@@ -45,40 +58,51 @@ JITTER_S = 0.1
 CHUNK_ERROR_M = 0.003  # m: std of a chunk's offset from the motion (per axis)
 CHUNK_ERROR_RAD = 0.01  # rad
 SEAM_PERIODS = 4
+SHAPING_LIMITS = (
+    Limit.WORKSPACE | Limit.SPEED | Limit.STEP | Limit.ACCELERATION
+)  # limits that shape a command
+STARTUP_S = 1.0  # s from the first executed action that count neither as seam nor as inside
 DURATION_S = 30.0
-HOME = np.array([0.45, 0.0, 0.3, 0.0, 3.1, 0.0])
-LOW = HOME - np.array([0.15, 0.15, 0.15, 0.5, 0.5, 0.5])  # quantile box of the normaliser (q01)
-HIGH = HOME + np.array([0.15, 0.15, 0.15, 0.5, 0.5, 0.5])  # (q99)
+BOX_HALF_WIDTH = np.array([0.15, 0.15, 0.15, 0.5, 0.5, 0.5])  # m, rad: the normaliser's q01/q99 about home
 ENGINES = ("rtc", "ff_rtc")
+QUANTITIES = (("velocity", "mps"), ("acceleration", "mps2"), ("tcp_velocity", "mps"))
+"""Telemetry columns: ``xd_d`` (reference twist), ``xdd_d`` (its acceleration), ``xd`` (measured TCP twist)."""
 MODES = ("finite_difference", "spline")
+AMPLITUDE_M, AMPLITUDE_RAD = 0.06, 0.2
+PHASES_POSITION = np.array([0.0, 1.0, 2.0])  # rad, per axis
+PHASES_ROTATION = np.array([0.5, 1.5, 2.5])
 
 
-def motion(t: np.ndarray) -> np.ndarray:
-    """The demonstrated target motion (N,) s -> (N, 6): 6 cm / 0.2 rad at 0.25 Hz about HOME."""
+def motion(t: np.ndarray, home: np.ndarray) -> np.ndarray:
+    """The demonstrated target motion (N,) s -> (N, 6): 6 cm / 0.2 rad (per rotation-vector
+    component) at 0.25 Hz, from ``home`` (6,) at t = 0 (the simulated robot's start pose)."""
     t = np.asarray(t, dtype=float)[:, None]
-    pose = np.repeat(HOME[None], len(t), axis=0)
-    pose[:, :3] += 0.06 * np.sin(0.5 * np.pi * t + np.array([0.0, 1.0, 2.0]))
-    pose[:, 3:] += 0.2 * np.sin(0.5 * np.pi * t + np.array([0.5, 1.5, 2.5]))
+    w = 0.5 * np.pi
+    pose = np.repeat(np.asarray(home, float)[None], len(t), axis=0)
+    pose[:, :3] += AMPLITUDE_M * (np.sin(w * t + PHASES_POSITION) - np.sin(PHASES_POSITION))
+    pose[:, 3:] += AMPLITUDE_RAD * (np.sin(w * t + PHASES_ROTATION) - np.sin(PHASES_ROTATION))
     return pose
 
 
-def normalise(pose: np.ndarray) -> np.ndarray:
-    return 2.0 * (pose - LOW) / (HIGH - LOW) - 1.0
+def normalise(pose: np.ndarray, home: np.ndarray) -> np.ndarray:
+    """Quantile normalisation to [-1, 1] over the box ``home +- BOX_HALF_WIDTH``."""
+    return (np.asarray(pose) - home) / BOX_HALF_WIDTH
 
 
-def denormalise(values: np.ndarray) -> np.ndarray:
-    return LOW + (np.asarray(values) + 1.0) * (HIGH - LOW) / 2.0
+def denormalise(values: np.ndarray, home: np.ndarray) -> np.ndarray:
+    return home + np.asarray(values) * BOX_HALF_WIDTH
 
 
 class StandInPolicy:
     """Chunks of :data:`CHUNK` normalised poses, inpainted towards the prefix with RTC's weights."""
 
-    def __init__(self, rng: np.random.Generator):
+    def __init__(self, rng: np.random.Generator, home: np.ndarray):
         from lerobot.configs import RTCAttentionSchedule
         from lerobot.policies.rtc import RTCConfig
         from lerobot.policies.rtc.modeling_rtc import RTCProcessor
 
         self.rng = rng
+        self.home = np.asarray(home, float)
         self.rtc = RTCProcessor(
             RTCConfig(execution_horizon=EXECUTION_HORIZON, prefix_attention_schedule=RTCAttentionSchedule.EXP)
         )
@@ -88,7 +112,9 @@ class StandInPolicy:
         time of the last executed action (where the observed robot is in the task)."""
         error = np.concatenate([self.rng.normal(0, CHUNK_ERROR_M, 3), self.rng.normal(0, CHUNK_ERROR_RAD, 3)])
         times = phase_s + np.arange(1, CHUNK + 1) / FPS
-        plan = np.concatenate([normalise(motion(times) + error), times[:, None]], axis=1)
+        plan = np.concatenate(
+            [normalise(motion(times, self.home) + error, self.home), times[:, None]], axis=1
+        )
         plan = torch.as_tensor(plan, dtype=torch.float64)
         if prefix is not None:
             weights = self.rtc.get_prefix_weights(delay, EXECUTION_HORIZON, CHUNK)[:, None]
@@ -152,67 +178,112 @@ class FFEngine:
         return self.queue.get()
 
 
+def make_robot(mode: str, seed: int) -> UrFf:
+    """The lock-step MuJoCo ``ur_ff`` in ``mode`` at :data:`FPS` (default gains and limits), connected."""
+    robot = UrFf(
+        UrFfConfig(
+            backend="mujoco",
+            reference_mode=mode,
+            action_fps=FPS,
+            control_rate_hz=CONTROL_HZ,
+            sim_cameras={},
+            sim_seed=seed,
+            telemetry_dir=None,
+            id=f"seams_{mode}",
+        )
+    )
+    robot.connect()
+    return robot
+
+
+def tick_jumps(values: np.ndarray, period_of: np.ndarray, periods: int) -> np.ndarray:
+    """Per action period, the largest tick-to-tick change of ``values`` (N, 3) (norm); a tick's
+    change (from the tick before) counts in the period of the tick."""
+    jumps = np.zeros(periods)
+    np.maximum.at(jumps, period_of[1:], np.linalg.norm(np.diff(values, axis=0), axis=1))
+    return jumps
+
+
 def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURATION_S) -> dict:
-    """One lock-step rollout; returns the per-period jumps and the seams."""
+    """One lock-step rollout on the simulated ``ur_ff``; the per-period jumps of its telemetry and the seams."""
     rng = np.random.default_rng(seed)
-    policy = StandInPolicy(rng)
     engine = StockEngine() if engine_name == "rtc" else FFEngine()
-    reference = make_reference(mode, period_s=1 / FPS, interpolation="linear")
-    reference.reset(motion(np.zeros(1))[0], 0.0)
-    dt = 1.0 / CONTROL_HZ
-    periods = int(duration_s * FPS)
-    pending = None  # (ready period, chunk, index, latency)
-    phase = 0.0  # s: motion time of the last executed action
-    chunk_of: list[int] = []  # per period: merged chunks so far (the executed action's chunk)
-    merged = 0
-    executed_none = 0
-    v_jump, a_jump = np.zeros(periods), np.zeros(periods)
-    t = 0.0
-    x_prev = reference.sample(t)
-    for period in range(periods):
-        if pending is not None and period >= pending[0]:
-            _, chunk, index, latency = pending
-            engine.finish(chunk, index, latency)
-            merged += 1
-            pending = None
-        if pending is None and (engine.queue.qsize() <= QUEUE_THRESHOLD):
-            index, delay, prefix = engine.begin()
-            latency = COLD_S if merged == 0 else LATENCY_S + rng.uniform(-JITTER_S, JITTER_S)
-            chunk = policy.chunk(phase, delay, prefix)
-            # the control loop's phase against the computation: floor or ceil of latency * fps periods
-            pending = (period + math.floor(latency * FPS + rng.uniform()), chunk, index, latency)
-        action = engine.get()
-        if action is None:
-            executed_none += 1
-            chunk_of.append(-1)
-        else:
-            phase = float(action[6])
-            reference.offer(period / FPS, denormalise(action[:6].numpy()))  # the action time, exact
-            chunk_of.append(merged)
-        # the 500 Hz ticks up to the next action's time (33 or 34; the tick at that time follows it)
-        while t + dt < (period + 1) / FPS - 1e-9:
-            t += dt
-            x = reference.sample(t)
-            v_jump[period] = max(v_jump[period], float(np.linalg.norm(x[1][:3] - x_prev[1][:3])))
-            a_jump[period] = max(a_jump[period], float(np.linalg.norm(x[2][:3] - x_prev[2][:3])))
-            x_prev = x
+    robot = make_robot(mode, seed)
+    try:
+        observation = robot.get_observation()
+        home = np.array([observation[key] for key in POSE_KEYS])  # the motion starts where the robot is
+        policy = StandInPolicy(rng, home)
+        robot.loop.swap_telemetry(TelemetryLog())  # from here on: the ticks of the rollout
+        periods = int(duration_s * FPS)
+        starts = np.zeros(periods)  # s, driver clock: each period's first tick
+        pending = None  # (ready period, chunk, index, latency)
+        phase = 0.0  # s: motion time of the last executed action
+        chunk_of: list[int] = []  # per period: merged chunks so far (the executed action's chunk)
+        merged = 0
+        executed_none = 0
+        for period in range(periods):
+            if pending is not None and period >= pending[0]:
+                _, chunk, index, latency = pending
+                engine.finish(chunk, index, latency)
+                merged += 1
+                pending = None
+            if pending is None and (engine.queue.qsize() <= QUEUE_THRESHOLD):
+                index, delay, prefix = engine.begin()
+                latency = COLD_S if merged == 0 else LATENCY_S + rng.uniform(-JITTER_S, JITTER_S)
+                chunk = policy.chunk(phase, delay, prefix)
+                # the control loop's phase against the computation: floor or ceil of latency * fps periods
+                pending = (period + math.floor(latency * FPS + rng.uniform()), chunk, index, latency)
+            action = engine.get()  # ff_rtc's queue repeats the last executed action when empty
+            starts[period] = robot.now()
+            if action is None:  # lerobot-rollout sends nothing; the control loop runs on
+                executed_none += 1
+                chunk_of.append(-1)
+                robot.step_without_action()
+            else:
+                phase = float(action[6])
+                pose = denormalise(action[:6].numpy(), home)
+                robot.send_action(dict(zip(POSE_KEYS, pose.tolist(), strict=True)))  # + one period of ticks
+                chunk_of.append(merged)
+        rows = robot.loop.swap_telemetry(TelemetryLog()).arrays()
+    finally:
+        robot.disconnect()
+    period_of = np.searchsorted(starts, rows["t"], side="right") - 1
+    ticks = np.bincount(period_of, minlength=periods)
+    v_jump = tick_jumps(rows["xd_d"][:, :3], period_of, periods)
+    a_jump = tick_jumps(rows["xdd_d"][:, :3], period_of, periods)
+    tcp_jump = tick_jumps(rows["xd"][:, :3], period_of, periods)
     chunk_of = np.array(chunk_of)
+    # The start-up (STARTUP_S from the first executed action: the step from rest onto the first chunk,
+    # the four spline segments it shapes, the admittance's transient) is neither seam nor inside.
+    settled_from = int(np.flatnonzero(chunk_of >= 1)[0]) + round(STARTUP_S * FPS)
     first = np.flatnonzero((chunk_of[1:] != chunk_of[:-1]) & (chunk_of[1:] > 1)) + 1  # seams (not the start)
     seam = np.zeros(periods, dtype=bool)
     for f in first:
         seam[f : f + SEAM_PERIODS] = True
-    started = np.flatnonzero(chunk_of >= 1)
     inside = ~seam
-    inside[: started[0] + SEAM_PERIODS] = False  # the start-up is neither
+    inside[:settled_from] = False
+    seam[:settled_from] = False
+    first = first[first >= settled_from]
+    settled = period_of >= settled_from
+    tracking_error = np.linalg.norm(rows["x_d"][settled, :3] - rows["x"][settled, :3], axis=1)
     return {
         "engine": engine_name,
         "mode": mode,
         "seams": int(len(first)),
         "empty_queue_periods": executed_none,
+        "held_actions": int(getattr(engine.queue, "held", 0)),
+        "home": home,
+        "ticks_per_period": (int(ticks.min()), int(ticks.max())),
+        "tracking_error_max_m": float(tracking_error.max()),
+        "stale_ticks": int(np.count_nonzero(rows["limit_flags"][settled] & Limit.STALE)),
+        "ticks_after_start": int(np.count_nonzero(settled)),
+        "limited_ticks": int(np.count_nonzero(rows["limit_flags"][settled] & SHAPING_LIMITS)),
         "velocity_jumps_seam": v_jump[seam],
         "velocity_jumps_inside": v_jump[inside],
         "acceleration_jumps_seam": a_jump[seam],
         "acceleration_jumps_inside": a_jump[inside],
+        "tcp_velocity_jumps_seam": tcp_jump[seam],
+        "tcp_velocity_jumps_inside": tcp_jump[inside],
     }
 
 
@@ -226,23 +297,40 @@ def main(output: str, quick: bool = False) -> int:
             row = {"engine": engine, "mode": mode, "seeds": len(seeds)}
             row["seams"] = sum(r["seams"] for r in runs)
             row["empty_queue_periods"] = sum(r["empty_queue_periods"] for r in runs)
-            for quantity, unit in (("velocity", "mps"), ("acceleration", "mps2")):
+            row["held_actions"] = sum(r["held_actions"] for r in runs)
+            row["stale_ticks_after_start"] = sum(r["stale_ticks"] for r in runs)
+            row["ticks_per_period_min"] = min(r["ticks_per_period"][0] for r in runs)
+            row["ticks_per_period_max"] = max(r["ticks_per_period"][1] for r in runs)
+            row["tracking_error_max_m"] = max(r["tracking_error_max_m"] for r in runs)
+            row["limited_ticks_after_start"] = sum(r["limited_ticks"] for r in runs)
+            row["ticks_after_start"] = sum(r["ticks_after_start"] for r in runs)
+            row["seeds_limited"] = sum(r["limited_ticks"] > 0 for r in runs)
+            for quantity, unit in QUANTITIES:
                 for where in ("seam", "inside"):
                     values = np.concatenate([r[f"{quantity}_jumps_{where}"] for r in runs])
                     row[f"{quantity}_jump_{where}_max_{unit}"] = float(values.max())
                     row[f"{quantity}_jump_{where}_p90_{unit}"] = float(np.percentile(values, 90))
             rows.append(row)
-    print("tick-to-tick jump of the reference (linear part), max / p90 over action periods: v m/s, a m/s^2")
+    print(
+        "tick-to-tick jump (linear part) in the simulated ur_ff's telemetry, max / p90 over action periods: "
+        "reference v m/s, reference a m/s^2, measured TCP v m/s"
+    )
     print(
         f"{'mode':<18} {'engine':<7} {'seams':>5} {'v seam':>15} {'v inside':>15} {'a seam':>15} {'a inside':>15}"
+        f" {'tcp v seam':>15} {'tcp v inside':>15} {'track mm':>8} {'empty':>5} {'held':>5} {'limited (seeds)':>16}"
     )
     for r in rows:
         cells = [
             f"{r[f'{q}_jump_{w}_max_{u}']:.4f}/{r[f'{q}_jump_{w}_p90_{u}']:.4f}"
-            for q, u in (("velocity", "mps"), ("acceleration", "mps2"))
+            for q, u in QUANTITIES
             for w in ("seam", "inside")
         ]
-        print(f"{r['mode']:<18} {r['engine']:<7} {r['seams']:>5} " + " ".join(f"{c:>15}" for c in cells))
+        print(
+            f"{r['mode']:<18} {r['engine']:<7} {r['seams']:>5} "
+            + " ".join(f"{c:>15}" for c in cells)
+            + f" {r['tracking_error_max_m'] * 1e3:>8.2f} {r['empty_queue_periods']:>5} {r['held_actions']:>5}"
+            + f" {100 * r['limited_ticks_after_start'] / r['ticks_after_start']:>9.1f}% ({r['seeds_limited']}/{r['seeds']})"
+        )
     metrics = {
         f"{r['mode']}/{r['engine']}/{k}": v
         for r in rows
@@ -254,6 +342,9 @@ def main(output: str, quick: bool = False) -> int:
         metrics[f"{mode}/acceleration_jump_seam_ratio_rtc_over_ff_rtc"] = stock[
             "acceleration_jump_seam_max_mps2"
         ] / max(ours["acceleration_jump_seam_max_mps2"], 1e-12)
+        metrics[f"{mode}/tcp_velocity_jump_seam_ratio_rtc_over_ff_rtc"] = stock[
+            "tcp_velocity_jump_seam_max_mps"
+        ] / max(ours["tcp_velocity_jump_seam_max_mps"], 1e-12)
         metrics[f"{mode}/velocity_jump_seam_ratio_rtc_over_ff_rtc"] = stock[
             "velocity_jump_seam_max_mps"
         ] / max(ours["velocity_jump_seam_max_mps"], 1e-12)
@@ -270,6 +361,8 @@ def main(output: str, quick: bool = False) -> int:
         "chunk_error_rad": CHUNK_ERROR_RAD,
         "duration_s": duration,
         "seeds": list(seeds),
+        "robot": "ur_ff, MuJoCo backend, lock-step, default gains and limits",
+        "home": runs[0]["home"].tolist(),
     }
     write_report(
         {

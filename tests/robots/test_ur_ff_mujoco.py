@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.control.safety import Limit
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.sim.driver import MAX_LAG_S
 from lerobot_ff.trajectory.so3 import rotvec_difference
@@ -199,6 +200,46 @@ def test_lock_step_spline_at_500_hz_appends_every_control_point(tmp_path, caplog
         assert spline.last_index == spline.lookahead - 1 + 3000  # every point appended, none replaced
         assert not [r for r in caplog.records if "arrive faster than action_fps" in r.getMessage()]
         np.testing.assert_allclose(spline.point(spline.last_index), stored[-1])
+    finally:
+        robot.disconnect()
+
+
+def test_a_period_without_an_action_runs_the_control_ticks_on_the_same_grid(tmp_path):
+    """``step_without_action`` advances one action period as ``send_action`` does (lerobot-rollout
+    sends nothing while the policy has no action): the reference runs on, goes stale after 0.5 s and
+    the robot rests; the ticks of sent and idle periods add up to one grid of 1/15 s periods."""
+    robot = make(
+        tmp_path, reference_mode="finite_difference", action_fps=15.0, sim_cameras={}, telemetry_dir=None
+    )
+    robot.connect()
+    try:
+        start = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        t_start = robot.now()
+        target = start.copy()
+        for k in range(1, 6):  # 5 periods at 3 cm/s in y
+            target[1] = start[1] + 0.002 * k
+            robot.send_action(dict(zip(POSE_KEYS, target.tolist(), strict=True)))
+        assert robot.loop.snapshot().tcp_twist[1] > 0.01  # moving
+        for _ in range(15):  # 1 s without an action
+            robot.step_without_action()
+        assert round((robot.now() - t_start) * 500) == int(20 * 500 / 15)  # 666 ticks: one grid
+        rows = robot.loop.telemetry_since(t_start + 5 / 15 + 0.55)
+        assert len(rows["t"]) > 100 and np.all(rows["limit_flags"] & Limit.STALE)  # stale: commanded to rest
+        assert np.abs(robot.loop.snapshot().tcp_twist[:3]).max() < 1e-3  # at rest
+        target[1] += 0.01
+        robot.send_action(dict(zip(POSE_KEYS, target.tolist(), strict=True)))  # restarts the reference
+        assert round((robot.now() - t_start) * 500) == int(21 * 500 / 15)
+        assert not np.any(robot.loop.telemetry_since(robot.now() - 0.02)["limit_flags"] & Limit.STALE)
+    finally:
+        robot.disconnect()
+
+
+def test_a_period_without_an_action_is_refused_in_real_time(tmp_path):
+    robot = make(tmp_path, sim_realtime=True, sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    try:
+        with pytest.raises(RuntimeError, match="lock-step"):
+            robot.step_without_action()
     finally:
         robot.disconnect()
 

@@ -393,6 +393,21 @@ class UrFf(Robot):
         return accepted
 
     @check_if_not_connected
+    def step_without_action(self) -> None:
+        """Lock-step simulation only: one action period of control ticks without an action, what the
+        real-time control thread runs while the caller sends none (lerobot-rollout skips
+        ``send_action`` while the policy has no action ready). The reference runs on, and after
+        ``stale_timeout_s`` the robot rests. The period is counted as :meth:`send_action` counts its
+        periods, so the actions that follow stay on the same tick grid."""
+        self._raise_if_failed()
+        if self._realtime:
+            raise RuntimeError(
+                "step_without_action is for the lock-step simulation (backend 'mujoco', sim_realtime "
+                "False); in real time the control thread runs on by itself"
+            )
+        self._step_simulation()
+
+    @check_if_not_connected
     def feed_stream(self, t: float | None, pose, gripper: float | None = None) -> None:
         """Stream mode: one device sample, pose (6,) base frame (m, rad), at time t (s on :meth:`now`'s
         clock; None = on receipt). Call from any thread at the device's rate."""
