@@ -58,16 +58,15 @@ JITTER_S = 0.1
 CHUNK_ERROR_M = 0.003  # m: std of a chunk's offset from the motion (per axis)
 CHUNK_ERROR_RAD = 0.01  # rad
 SEAM_PERIODS = 4
-SHAPING_LIMITS = (
-    Limit.WORKSPACE | Limit.SPEED | Limit.STEP | Limit.ACCELERATION
-)  # limits that shape a command
+# The safety limits that shape a command (counted per tick after the start-up)
+SHAPING_LIMITS = Limit.WORKSPACE | Limit.SPEED | Limit.STEP | Limit.ACCELERATION
 STARTUP_S = 1.0  # s from the first executed action that count neither as seam nor as inside
 DURATION_S = 30.0
 BOX_HALF_WIDTH = np.array([0.15, 0.15, 0.15, 0.5, 0.5, 0.5])  # m, rad: the normaliser's q01/q99 about home
 ENGINES = ("rtc", "ff_rtc")
+MODES = ("finite_difference", "spline")
 QUANTITIES = (("velocity", "mps"), ("acceleration", "mps2"), ("tcp_velocity", "mps"))
 """Telemetry columns: ``xd_d`` (reference twist), ``xdd_d`` (its acceleration), ``xd`` (measured TCP twist)."""
-MODES = ("finite_difference", "spline")
 AMPLITUDE_M, AMPLITUDE_RAD = 0.06, 0.2
 PHASES_POSITION = np.array([0.0, 1.0, 2.0])  # rad, per axis
 PHASES_ROTATION = np.array([0.5, 1.5, 2.5])
