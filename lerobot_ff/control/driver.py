@@ -94,7 +94,8 @@ class Driver(Protocol):
     def read_state(self) -> RobotState: ...
 
     def command_twist(self, twist: np.ndarray, acceleration: float, dt: float) -> None:
-        """speedL semantics: twist (6,) [m/s; rad/s] base frame, acceleration m/s^2, dt s.
+        """speedL semantics: twist (6,) [m/s; rad/s] base frame, acceleration m/s^2 (and rad/s^2 for the
+        rotation: URScript's ``speedl`` without ``aRot``), dt s.
 
         Raises DriverError when refused."""
 

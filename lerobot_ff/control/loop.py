@@ -122,6 +122,18 @@ class ControlLoop:
         self._twist = np.zeros(6)
         self._result = TickResult()
 
+    @property
+    def speedl_acceleration(self) -> float:
+        """speedL's acceleration: the larger of the linear (m/s^2) and angular (rad/s^2) limits.
+
+        ur_rtde's speedL takes one acceleration, and its script calls URScript's ``speedl`` without
+        ``aRot``, so the robot ramps the rotation at the same number. The safety layer already limits
+        the change of both parts of the command; the ramp only has to keep up with it. With the linear
+        limit (5) the rotation lagged commands that changed at up to 15 rad/s^2, and the stiff rotational
+        admittance turned that lag into a sustained oscillation at the angular speed limit."""
+        limits = self.safety.limits
+        return max(limits.max_linear_accel_mps2, limits.max_angular_accel_radps2)
+
     # --- called by the owner (robot, env, experiment) -------------------------------------
 
     def reset(self, t: float | None = None) -> RobotState:
@@ -247,7 +259,7 @@ class ControlLoop:
         if servo:
             driver.command_pose(pose_command, dt, self.servo_lookahead_s, self.servo_gain)
         else:
-            driver.command_twist(twist, safety.limits.max_linear_accel_mps2, dt)
+            driver.command_twist(twist, self.speedl_acceleration, dt)
         self._update_gripper()
         self._log(t, x_d, xd_d, xdd_d, x, xd, wrench, twist)
         self.ticks += 1

@@ -47,7 +47,8 @@ class VelocityPlant:
         )
 
     def command_twist(self, twist: np.ndarray, acceleration: float) -> None:
-        """speedL: track ``twist`` with at most ``acceleration`` m/s^2 (linear norm; rotation x 3)."""
+        """speedL: track ``twist`` with at most ``acceleration`` m/s^2 (linear norm) and the same number in
+        rad/s^2 for the rotation (URScript's ``speedl`` without ``aRot``, as ur_rtde calls it)."""
         self.pose_target = None
         self.twist_command[...] = twist
         self.acceleration_limit = float(acceleration)
@@ -71,7 +72,7 @@ class VelocityPlant:
         gain = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)
         np.subtract(self.twist_command, self.twist, out=self._accel)
         self._accel *= gain / dt
-        for start, cap in ((0, self.acceleration_limit), (3, 3.0 * self.acceleration_limit)):
+        for start, cap in ((0, self.acceleration_limit), (3, self.acceleration_limit)):
             norm = float(np.linalg.norm(self._accel[start : start + 3]))
             if norm > cap:
                 self._accel[start : start + 3] *= cap / norm

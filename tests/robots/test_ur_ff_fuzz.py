@@ -117,19 +117,20 @@ def test_wall_turn_with_rotation_commands_keep_every_limit(wall_turn_audit):
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "issue 11.2 does not hold for the measured TCP of the MuJoCo arm: here 0.543 mm beyond z_max "
-        "(7 ticks > 0.5 mm) from rest, 2.07 mm in the fuzz run where the arm was moving when the turn "
-        "began (bench fuzz on main: 4.08 / 3.97 / 1.04 / 1.45 mm in position / finite_difference / "
-        "spline / stream per 100,000 actions). The commands keep every limit (test above); the arm does "
-        "not follow them: at the wall the elbow is nearly straight (0.05 rad: the fuzz box's (x_min, "
-        "y_max, z_max) corner lies 8 mm beyond the UR5e's reach, elbow 0.000 rad), the elbow runs at "
-        "the pi rad/s joint speed limit (joint rates scaled), the "
-        "shoulder and elbow torques saturate at 150 N m, the measured TCP lags the servo targets' TCP by "
-        "up to 2 mm and the braking curve, computed from the measured TCP, lets the servo targets cross "
-        "the wall. Tried: braking from the servo targets' TCP (the position the arm will reach) gave "
-        "0.145 mm here but over 30,000 fuzz actions (position, seed 0) 193 ticks outside, up to 1.11 mm "
-        "(before: 84 ticks, 2.07 mm): after saturating, the arm overshoots its own servo targets; ramping "
-        "the rotation at 15 rad/s^2 instead of speedL's 5 made this case worse (0.835 mm)."
+        "issue 11.2 does not hold for the measured TCP of the MuJoCo arm: here 0.835 mm beyond z_max "
+        "(24 ticks > 0.5 mm) from rest (0.543 mm, 7 ticks, while speedL ramped the rotation at the linear "
+        "limit, 5, which also made the rotation oscillate; it now ramps at 15 rad/s^2), 2.07 mm in the "
+        "fuzz run where the arm was moving when the turn began (bench fuzz before that change: 4.08 / "
+        "3.97 / 1.04 / 1.45 mm in position / finite_difference / spline / stream per 100,000 actions). "
+        "The commands keep every limit (test above); the arm does not follow them: at the wall the elbow "
+        "is nearly straight (the fuzz box's (x_min, y_max, z_max) corner lies beyond the UR5e's reach: "
+        "18 mm with the tool down, more when tilted), the elbow runs at the pi rad/s joint speed limit "
+        "(joint rates scaled), the shoulder and elbow torques saturate at 150 N m, the measured TCP lags "
+        "the servo targets' TCP by up to 2 mm and the braking curve, computed from the measured TCP, "
+        "lets the servo targets cross the wall. Tried: braking from the servo targets' TCP (the position "
+        "the arm will reach) gave 0.145 mm here but over 30,000 fuzz actions (position, seed 0) 193 ticks "
+        "outside, up to 1.11 mm (before: 84 ticks, 2.07 mm): after saturating, the arm overshoots its own "
+        "servo targets."
     ),
 )
 def test_wall_turn_with_rotation_keeps_the_measured_tcp_in_the_box(wall_turn_audit):

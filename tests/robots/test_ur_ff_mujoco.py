@@ -4,12 +4,14 @@ import time
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.control.safety import Limit
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.sim.driver import MAX_LAG_S
 from lerobot_ff.trajectory.so3 import rotvec_difference
+from tests.helpers.robots import pose_action, pose_of, sim_robot
 
 pytest.importorskip("mujoco")
 
@@ -269,3 +271,27 @@ def test_environment_state_is_the_cubes_pose_and_off_by_default(tmp_path):
 def test_environment_state_is_refused_on_hardware():
     with pytest.raises(ValueError, match="sim_environment_state needs backend 'mujoco'"):
         UrFfConfig(backend="rtde", sim_environment_state=True)
+
+
+@pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
+def test_an_orientation_step_settles_without_a_rotational_oscillation(mode):
+    """A 0.1 rad turn of the target (one action) must come to rest. speedL ramps the rotation at its
+    one acceleration; given the linear limit (5) it lagged commands changing at up to 15 rad/s^2 and
+    the rotational admittance swung on at the 1.5 rad/s speed limit (~1.75 Hz) for good."""
+    from lerobot_ff.control.telemetry import TelemetryLog
+
+    robot = sim_robot(reference_mode=mode, action_fps=15.0, sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    try:
+        target = pose_of(robot.get_observation())
+        target[3:] = (Rotation.from_rotvec([0.1, 0.0, 0.0]) * Rotation.from_rotvec(target[3:])).as_rotvec()
+        robot.loop.swap_telemetry(TelemetryLog())
+        for _ in range(15 * 4):  # 4 s
+            robot.send_action(pose_action(target, 0.0))
+        rows = robot.loop.swap_telemetry(TelemetryLog()).arrays()
+        last_second = rows["command"][-500:, 3:]
+        assert np.linalg.norm(last_second, axis=1).max() < 1e-3, "the rotation still moves after 3 s"
+        assert not np.any(rows["limit_flags"][-500:]), "limits still shape the command after 3 s"
+        assert rotation_angle(pose_of(robot.get_observation())[3:], target[3:]) < 2e-3
+    finally:
+        robot.disconnect()
