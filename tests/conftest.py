@@ -24,7 +24,8 @@ def sim_dataset(tmp_path_factory):
 def fake_ur(monkeypatch):
     """A FakeUR (tests/robots/fake_rtde.py) at a fresh address, its TCP at ``fake_rtde.START_POSE``;
     the fake ur_rtde pair is patched into the installed ``rtde_control``/``rtde_receive``, so the
-    driver's lazily imported ur_rtde classes talk to it."""
+    driver's lazily imported ur_rtde classes talk to it (from a forked control process too, once
+    ``robot.serve()`` runs: tests.helpers.robots.rtde_robot calls it for ``control_process=True``)."""
     rtde_control = pytest.importorskip("rtde_control")
     rtde_receive = pytest.importorskip("rtde_receive")
     from tests.robots.fake_rtde import ROBOTS, FakeUR, RTDEControlInterface, RTDEReceiveInterface
@@ -33,6 +34,7 @@ def fake_ur(monkeypatch):
     monkeypatch.setattr(rtde_receive, "RTDEReceiveInterface", RTDEReceiveInterface)
     robot = FakeUR(f"10.0.0.{next(_hosts)}")
     yield robot
+    robot.close()
     ROBOTS.pop(robot.hostname, None)
 
 

@@ -33,6 +33,11 @@ class ControlLoopError(RuntimeError):
     """The control thread stopped; the message names the cause (``__cause__`` is the original)."""
 
 
+def loop_stopped(cause: BaseException) -> ControlLoopError:
+    """The error a caller sees once the control loop has stopped on ``cause`` (raise it ``from cause``)."""
+    return ControlLoopError(f"the control loop stopped: {type(cause).__name__}: {cause}")
+
+
 def wait_until(deadline: float, spin_s: float = 0.0005) -> None:
     """Sleep, then yield-spin the last ``spin_s`` s, until ``time.perf_counter() >= deadline``."""
     remaining = deadline - time.perf_counter()
@@ -354,9 +359,7 @@ class RealTimeRunner:
     def check(self) -> None:
         """Raise :class:`ControlLoopError` (cause attached) if the control thread has failed."""
         if self.error is not None:
-            raise ControlLoopError(
-                f"the control loop stopped: {type(self.error).__name__}: {self.error}"
-            ) from self.error
+            raise loop_stopped(self.error) from self.error
 
     def stats(self) -> dict[str, float]:
         """Timing of the recorded ticks: period error (ms) and compute time (us) percentiles, and

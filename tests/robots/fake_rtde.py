@@ -5,13 +5,20 @@ argument counts and return types (checked against the installed extension in
 ``tests/robots/test_ur_ff_robot.py::test_fake_matches_ur_rtde_signatures``). Both talk to a :class:`FakeUR` registered under the hostname, whose TCP
 follows speedL/servoL through :class:`lerobot_ff.control.plant.VelocityPlant`; ``waitPeriod``
 advances it by one period and paces to the wall clock, like the real controller.
+
+A ``control_process`` robot talks to the controller from a forked child: :meth:`FakeUR.serve` lets
+the interfaces made in a process forked from the FakeUR's forward every call to it over a Unix
+socket (as a real controller answers over the network), so the FakeUR the test holds is the one
+the child commands.
 """
 
 from __future__ import annotations
 
 import datetime
+import os
 import threading
 import time
+from multiprocessing.connection import Client, Listener
 
 import numpy as np
 
@@ -46,7 +53,44 @@ class FakeUR:
         self.last_input_time = 0.0  # s, controller clock of the last RTDE input
         self.watchdog_tripped_at: float | None = None  # s, controller clock
         self.program_stop_deceleration = 2.0  # m/s^2: the fake's assumption for a program stop
+        self.owner_pid = os.getpid()  # the process this controller lives in
+        self.address: str | None = None  # its socket, once it serves forked processes
+        self._listener: Listener | None = None
         ROBOTS[hostname] = self
+
+    def serve(self) -> None:
+        """Answer the interfaces of processes forked from this one from now on (idempotent)."""
+        if self._listener is None:
+            self._listener = Listener(family="AF_UNIX")
+            self.address = self._listener.address
+            threading.Thread(target=self._accept, name=f"fake-ur-{self.hostname}", daemon=True).start()
+
+    def close(self) -> None:
+        """Stop serving forked processes."""
+        if self._listener is not None:
+            self._listener.close()
+
+    def _accept(self) -> None:
+        while True:
+            try:
+                conn = self._listener.accept()
+            except OSError:  # closed
+                return
+            threading.Thread(target=self._answer, args=(conn,), daemon=True).start()
+
+    def _answer(self, conn) -> None:
+        """One forwarded interface: its constructor's arguments, then (method, args) per call."""
+        kind, args = conn.recv()
+        interface = INTERFACES[kind](self.hostname, *args)
+        while True:
+            try:
+                name, call_args = conn.recv()
+            except (EOFError, OSError):
+                return
+            if name == "_snapshot":
+                conn.send(_snapshot(interface, *call_args))
+            else:
+                conn.send(_answer_of(lambda: getattr(interface, name)(*call_args)))  # noqa: B023
 
     def record(self, name: str, *args) -> bool:
         with self.lock:
@@ -103,7 +147,87 @@ def _robot(hostname: str) -> FakeUR:
     return ROBOTS[hostname]
 
 
+class ForwardedInterface:
+    """An interface made in a process forked from its FakeUR's: each call is answered there
+    (:meth:`FakeUR.serve`); ``initPeriod``/``waitPeriod`` pace here, the controller's clock runs there.
+
+    The state queries (:data:`STATE_QUERIES`) answer from one snapshot of them all, taken by the
+    first query after any other call of this process (a command, ``waitPeriod``) and at most half
+    a period old: one round trip per tick's state read instead of one per value, and every query
+    after a command sees what the command did."""
+
+    calls = 0  # calls other than state queries in this process: each invalidates every snapshot
+
+    def __init__(self, robot: FakeUR, kind: str, args: tuple):
+        self._conn = Client(robot.address, family="AF_UNIX")
+        self._conn.send((kind, args))
+        frequency = args[0] if args else -1.0
+        self._period_s = 1.0 / frequency if frequency > 0 else robot.period_s
+        self._queries = STATE_QUERIES[kind]
+        self._state: dict[str, tuple[str, object]] = {}
+        self._state_time = -np.inf  # s, perf_counter when the snapshot was taken
+        self._state_calls = -1  # ForwardedInterface.calls then
+
+    def _call(self, name: str, *args):
+        ForwardedInterface.calls += 1
+        self._conn.send((name, args))
+        return _unpack(self._conn.recv())
+
+    def _query(self, name: str):
+        now = time.perf_counter()
+        if now - self._state_time > self._period_s / 2 or self._state_calls != ForwardedInterface.calls:
+            self._conn.send(("_snapshot", (self._queries,)))
+            self._state = _unpack(self._conn.recv())
+            self._state_time, self._state_calls = now, ForwardedInterface.calls
+        return _unpack(self._state[name])
+
+    def initPeriod(self) -> datetime.timedelta:
+        return datetime.timedelta(seconds=time.perf_counter())
+
+    def waitPeriod(self, arg0: datetime.timedelta) -> None:
+        self._call("_advance_period")
+        wait_until(arg0.total_seconds() + self._period_s)
+
+    def __getattr__(self, name: str):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if name in self._queries:
+            return lambda: self._query(name)
+        return lambda *args: self._call(name, *args)
+
+
+def _answer_of(call) -> tuple[str, object]:
+    """("ok", call()) or ("raise", message) for the RuntimeError the real interfaces raise."""
+    try:
+        return "ok", call()
+    except RuntimeError as exc:
+        return "raise", str(exc)
+
+
+def _unpack(answer: tuple[str, object]):
+    status, value = answer
+    if status == "raise":
+        raise RuntimeError(value)
+    return value
+
+
+def _snapshot(interface, names: tuple[str, ...]) -> tuple[str, dict[str, tuple[str, object]]]:
+    """Every state query's answer at once (ForwardedInterface)."""
+    return "ok", {name: _answer_of(getattr(interface, name)) for name in names}
+
+
+def _forwarded_or_new(cls, kind: str, hostname: str, args: tuple):
+    """A :class:`ForwardedInterface` in a process forked from a serving FakeUR's, else a new ``cls``."""
+    robot = _robot(hostname)
+    if robot.address is not None and os.getpid() != robot.owner_pid:
+        return ForwardedInterface(robot, kind, args)
+    return object.__new__(cls)
+
+
 class RTDEControlInterface:
+    def __new__(cls, hostname: str, *args, **kwargs):
+        return _forwarded_or_new(cls, "control", hostname, args)
+
     def __init__(
         self,
         hostname: str,
@@ -183,9 +307,11 @@ class RTDEControlInterface:
         return datetime.timedelta(seconds=time.perf_counter())
 
     def waitPeriod(self, arg0: datetime.timedelta) -> None:
-        robot = self._robot
-        robot.advance(robot.period_s)
-        wait_until(arg0.total_seconds() + robot.period_s)
+        self._advance_period()
+        wait_until(arg0.total_seconds() + self._robot.period_s)
+
+    def _advance_period(self) -> None:
+        self._robot.advance(self._robot.period_s)
 
     def isConnected(self) -> bool:
         return self._robot.connected
@@ -201,6 +327,9 @@ class RTDEControlInterface:
 
 
 class RTDEReceiveInterface:
+    def __new__(cls, hostname: str, *args, **kwargs):
+        return _forwarded_or_new(cls, "receive", hostname, args)
+
     def __init__(
         self,
         hostname: str,
@@ -249,3 +378,10 @@ class RTDEReceiveInterface:
 
     def disconnect(self) -> None:
         pass
+
+
+INTERFACES = {"control": RTDEControlInterface, "receive": RTDEReceiveInterface}
+STATE_QUERIES = {  # what ForwardedInterface answers from its snapshot
+    "control": ("isConnected", "isProgramRunning"),
+    "receive": tuple(name for name in vars(RTDEReceiveInterface) if name.startswith(("get", "is"))),
+}

@@ -3,6 +3,8 @@ telemetry episodes and every failure path, with the real control thread at 500 H
 
 import inspect
 import logging
+import os
+import signal
 import time
 
 import numpy as np
@@ -81,6 +83,7 @@ def test_registered_and_features(fake_ur, tmp_path):
         ({"workspace_min_m": [0, 0, 2.0]}, "min < max"),
         ({"tcp_offset": [0, 0, 0.1]}, "tcp_offset"),
         ({"backend": "mujoco", "gripper": "robotiq"}, "gripper"),
+        ({"backend": "mujoco", "control_process": True}, "control_process needs backend 'rtde'"),
     ],
 )
 def test_bad_config_is_rejected(tmp_path, overrides, message):
@@ -88,9 +91,14 @@ def test_bad_config_is_rejected(tmp_path, overrides, message):
         UrFf(UrFfConfig(calibration_dir=tmp_path, **overrides))
 
 
-def test_connect_configures_and_observes(fake_ur, tmp_path):
+def test_connect_configures_and_observes(fake_ur, tmp_path, control_process):
     robot = rtde_robot(
-        fake_ur, tmp_path, payload_mass_kg=1.1, payload_cog_m=[0.0, 0.0, 0.06], observe_twist=True
+        fake_ur,
+        tmp_path,
+        payload_mass_kg=1.1,
+        payload_cog_m=[0.0, 0.0, 0.06],
+        observe_twist=True,
+        control_process=control_process,
     )
     robot.connect()
     try:
@@ -109,8 +117,14 @@ def test_connect_configures_and_observes(fake_ur, tmp_path):
     assert not fake_ur.program_running
 
 
-def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path):
-    robot = rtde_robot(fake_ur, tmp_path, reference_mode="finite_difference", interpolation="linear")
+def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path, control_process):
+    robot = rtde_robot(
+        fake_ur,
+        tmp_path,
+        reference_mode="finite_difference",
+        interpolation="linear",
+        control_process=control_process,
+    )
     robot.connect()
     try:
         start = pose_of(robot.get_observation())
@@ -203,10 +217,15 @@ def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
         robot.disconnect()
 
 
-def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
+def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path, control_process):
     timeout = 0.2
     robot = rtde_robot(
-        fake_ur, tmp_path, reference_mode="stream", stale_timeout_s=timeout, stream_cutoff_hz=None
+        fake_ur,
+        tmp_path,
+        reference_mode="stream",
+        stale_timeout_s=timeout,
+        stream_cutoff_hz=None,
+        control_process=control_process,
     )
     robot.connect()
     try:
@@ -251,12 +270,15 @@ def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
         (lambda ur: ur.protective_stop(), "protective stop"),
         (lambda ur: ur.emergency_stop(), "emergency stop"),
         (lambda ur: ur.kill_script(), "control script is not running"),
-        (lambda ur: ur.drop_connection(), "lost the RTDE"),
+        # read by the tick's state query, or (dropped between the read and the command) by its speedL
+        (lambda ur: ur.drop_connection(), "lost the RTDE|RTDE control: not connected"),
     ],
     ids=["command_false", "protective_stop", "emergency_stop", "dead_script", "dropped_connection"],
 )
-def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_path, fault, cause):
-    robot = rtde_robot(fake_ur, tmp_path)
+def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(
+    fake_ur, tmp_path, fault, cause, control_process
+):
+    robot = rtde_robot(fake_ur, tmp_path, control_process=control_process)
     robot.connect()
     robot.start_episode(0)
     start = pose_of(robot.get_observation())
@@ -273,16 +295,16 @@ def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_pa
     robot.disconnect()
     names = fake_ur.names()
     assert names[-2:] == ["stopScript", "disconnect"]
-    if cause != "lost the RTDE":
+    if not cause.startswith("lost the RTDE"):
         assert "speedStop" in names[names.index("speedL") :]
         assert np.all(fake_ur.plant.twist_command == 0.0)
     assert not robot.is_connected
 
 
-def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path):
+def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path, control_process):
     """The real control thread logs while a real dataset takes frames at 30 fps; a protective stop
     mid-episode saves the episode's log where save_episode would have."""
-    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None)
+    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None, control_process=control_process)
     robot.connect()
     features = {
         **hw_to_dataset_features(robot.action_features, "action"),
@@ -402,8 +424,30 @@ def connected(fake_ur, tmp_path):
     robot.disconnect()
 
 
-def test_unreachable_robot_names_the_address_and_remote_control(fake_ur, tmp_path):
-    robot = UrFf(UrFfConfig(robot_ip="10.9.9.9", calibration_dir=tmp_path))
+def test_unreachable_robot_names_the_address_and_remote_control(fake_ur, tmp_path, control_process):
+    robot = UrFf(UrFfConfig(robot_ip="10.9.9.9", calibration_dir=tmp_path, control_process=control_process))
     with pytest.raises(DriverError, match=r"could not connect to the UR at 10\.9\.9\.9 .*Remote Control"):
         robot.connect()
+    assert not robot.is_connected
+
+
+def test_a_killed_control_process_is_reported_and_the_watchdog_stops_the_robot(fake_ur, tmp_path):
+    robot = rtde_robot(fake_ur, tmp_path, control_process=True)
+    robot.connect()
+    try:
+        start = pose_of(robot.get_observation())
+        send_ramp(robot, start, [0.05, 0.0, 0.0], seconds=0.3)
+        pid = robot.control_process.pid
+        assert pid != os.getpid()
+        os.kill(pid, signal.SIGKILL)
+        wait_for(lambda: not robot.runner.running)
+        with pytest.raises(ControlLoopError, match=rf"its process \(pid {pid}\) died: killed by SIGKILL"):
+            robot.send_action(pose_action(start))
+        with pytest.raises(ControlLoopError, match="died"):
+            robot.get_observation()
+        assert fake_ur.program_running
+        fake_ur.advance(0.5)  # no command arrives any more: the controller's watchdog stops the robot
+        assert fake_ur.watchdog_tripped_at is not None and not fake_ur.program_running
+    finally:
+        robot.disconnect()  # joins the dead child; raises nothing
     assert not robot.is_connected

@@ -3,9 +3,13 @@ watchdog (armed at connect, kicked with every command) stops it, not anything in
 
 The control thread is frozen inside a tick (an Event it waits on in the reference sample), the fake
 controller's clock runs on meanwhile (``FakeUR.advance``), and the robot's travel is checked against
-the bound: speed x (watchdog timeout + one period) + the braking distance."""
+the bound: speed x (watchdog timeout + one period) + the braking distance. With
+``control_process`` the whole control process is frozen (SIGSTOP) instead."""
 
+import os
+import signal
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -40,13 +44,48 @@ class TickFreezer:
         self.released.set()
 
 
+class ProcessFreezer:
+    """Stops the whole control process (SIGSTOP) until :meth:`release` (SIGCONT)."""
+
+    def __init__(self, pid: int):
+        self.pid = pid
+        self.frozen = False
+
+    def _state(self) -> str:
+        stat = Path(f"/proc/{self.pid}/stat").read_text()
+        return stat[stat.rindex(")") + 2]  # after "pid (name) ": R, S, T (stopped), ...
+
+    def freeze(self) -> None:
+        os.kill(self.pid, signal.SIGSTOP)
+        self.frozen = True
+        wait_for(lambda: self._state() == "T")
+
+    def release(self) -> None:
+        if self.frozen:
+            os.kill(self.pid, signal.SIGCONT)
+            self.frozen = False
+
+
+def freezer_of(robot) -> TickFreezer | ProcessFreezer:
+    """What freezes the robot's control: its thread inside a tick, or its whole process."""
+    if robot.control_process is not None:
+        return ProcessFreezer(robot.control_process.pid)
+    return TickFreezer(robot.loop)
+
+
 @pytest.mark.parametrize("interface", ["speedl", "servol"])
 def test_frozen_control_thread_leaves_the_robot_braking_within_the_watchdog_bound(
-    fake_ur, tmp_path, interface
+    fake_ur, tmp_path, interface, control_process
 ):
-    robot = rtde_robot(fake_ur, tmp_path, command_interface=interface, watchdog_min_frequency_hz=10.0)
+    robot = rtde_robot(
+        fake_ur,
+        tmp_path,
+        command_interface=interface,
+        watchdog_min_frequency_hz=10.0,
+        control_process=control_process,
+    )
     robot.connect()
-    freezer = TickFreezer(robot.loop)
+    freezer = freezer_of(robot)
     try:
         assert ("setWatchdog", (10.0,)) in fake_ur.calls
         start = pose_of(robot.get_observation())
@@ -71,18 +110,21 @@ def test_frozen_control_thread_leaves_the_robot_braking_within_the_watchdog_boun
         assert np.linalg.norm(fake_ur.plant.pose[:3] - frozen_at) <= bound
         freezer.release()
         wait_for(lambda: not robot.runner.running)
-        with pytest.raises(ControlLoopError, match="watchdog"):
-            robot.send_action(pose_action(start))  # the failure is raised from the next action
+        # The failure is raised from the next action: a refused command names the watchdog; the
+        # frozen process may instead wake before a tick's read, which finds the script stopped.
+        cause = "control script is not running" if control_process else "watchdog"
+        with pytest.raises(ControlLoopError, match=cause):
+            robot.send_action(pose_action(start))
     finally:
         freezer.release()  # a failed assert must not leave the control thread frozen holding its lock
         robot.disconnect()
 
 
-def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_path):
+def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_path, control_process):
     """Why the watchdog: ur_rtde's script re-issues the last speedl, whatever its time argument."""
-    robot = rtde_robot(fake_ur, tmp_path, watchdog_min_frequency_hz=None)
+    robot = rtde_robot(fake_ur, tmp_path, watchdog_min_frequency_hz=None, control_process=control_process)
     robot.connect()
-    freezer = TickFreezer(robot.loop)
+    freezer = freezer_of(robot)
     try:
         assert "setWatchdog" not in fake_ur.names()
         start = pose_of(robot.get_observation())
@@ -98,8 +140,8 @@ def test_without_the_watchdog_a_frozen_speedl_loop_keeps_moving(fake_ur, tmp_pat
         robot.disconnect()
 
 
-def test_every_motion_command_kicks_the_watchdog(fake_ur, tmp_path):
-    robot = rtde_robot(fake_ur, tmp_path)
+def test_every_motion_command_kicks_the_watchdog(fake_ur, tmp_path, control_process):
+    robot = rtde_robot(fake_ur, tmp_path, control_process=control_process)
     robot.connect()
     try:
         start = pose_of(robot.get_observation())

@@ -66,6 +66,19 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     backend: str = "rtde"  # "rtde" (hardware) or "mujoco" (lerobot_ff.sim)
     control_rate_hz: float = 500.0  # 500 on e-Series, 125 on CB3
     control_thread_priority: int | None = None  # SCHED_FIFO 1..99 for the control thread (needs CAP_SYS_NICE)
+    # Run the 500 Hz control loop in its own process (rtde backend): a forked child owns the ur_rtde
+    # driver (and its watchdog), the gripper, the control loop, its real-time thread and the telemetry
+    # episodes; this robot object keeps the cameras and exchanges references, observations and
+    # telemetry events with it over a pipe (robots/ur_ff/control_process.py). The policy's and the
+    # cameras' Python then cannot hold the loop off through the GIL. Same reference modes, safety
+    # layer, failure semantics (a fault stops the robot there and is raised from the next send_action;
+    # a dead child is raised too) and telemetry files. Use it when a policy runs in the same process
+    # (lerobot-record/-rollout with a policy): check with `lerobot-ff bench control --load`. Each
+    # send_action / get_observation then costs a few round trips to the child (~0.1 ms each, more on a
+    # loaded machine). Off by default: the tests that exercise the real-time paths run both ways, but a
+    # real UR has run only in-process. Not with backend "mujoco" (lock-step steps the loop from
+    # send_action, and the cameras and cube are read from the simulation in this process).
+    control_process: bool = False
     # rtde: the controller stops the robot if no command arrives for 1/f s (a frozen Python process);
     # None: off (not recommended: ur_rtde then keeps executing the last speedL twist)
     watchdog_min_frequency_hz: float | None = 10.0
@@ -162,6 +175,11 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
                 f"control_thread_priority must be in 1..99 (SCHED_FIFO) or None, got {self.control_thread_priority}"
             )
         check_watchdog_frequency(self.watchdog_min_frequency_hz, self.control_rate_hz)
+        if self.control_process and self.backend != "rtde":
+            raise ValueError(
+                "control_process needs backend 'rtde': the MuJoCo backend's loop runs in this process "
+                "(lock-step: each send_action steps it; its cameras and cube are read from the simulation here)"
+            )
         if self.sim_environment_state and self.backend != "mujoco":
             raise ValueError(
                 "sim_environment_state needs backend 'mujoco': the cube's pose is privileged simulation "

@@ -2,7 +2,8 @@
 
 Life cycle: ``connect()`` opens the backend (ur_rtde or MuJoCo), sets TCP, payload and zeroes the
 F/T sensor, connects gripper and cameras, starts the reference at rest at the measured pose and
-starts the 500 Hz control thread. ``send_action`` turns each action into a reference update;
+starts the 500 Hz control thread (with ``control_process``, all of this but the cameras runs in a
+child process: :mod:`lerobot_ff.robots.ur_ff.control_process`). ``send_action`` turns each action into a reference update;
 ``get_observation`` reads the control loop's latest measurement. ``disconnect()`` lets a spline
 come to rest at its last control point, stops the thread and leaves the robot stopped. The math
 lives in ``lerobot_ff.control`` and ``lerobot_ff.trajectory``; this file only wires it to LeRobot.
@@ -62,18 +63,20 @@ from lerobot_ff.contracts import (
 from lerobot_ff.control import (
     AdmittanceController,
     ControlLoop,
-    ControlLoopError,
     RealTimeRunner,
     SafetyLayer,
     WrenchConditioner,
     critical_damping,
 )
+from lerobot_ff.control.loop import loop_stopped
+from lerobot_ff.control.process import ControlProcess, DriverClient, LoopClient, RunnerClient
 from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
 from . import dataset_hooks
 from .actions import parse_action
 from .config_ur_ff import UrFfConfig, safety_limits
+from .control_process import EpisodesClient, start_control_process
 from .drivers.rtde import RtdeDriver
 from .episodes import EpisodeTelemetry, idle_log
 from .policy_guard import PolicyGuard
@@ -101,9 +104,10 @@ class UrFf(Robot):
         self.cameras = make_cameras_from_configs(config.cameras) if config.backend == "rtde" else {}
         self.driver = None
         self.gripper = None
-        self.loop: ControlLoop | None = None
-        self.runner: RealTimeRunner | None = None
-        self.episodes: EpisodeTelemetry | None = None  # this connection's telemetry episodes
+        # With config.control_process, the clients of what the control process hosts (LoopClient, ...).
+        self.loop: ControlLoop | LoopClient | None = None
+        self.runner: RealTimeRunner | RunnerClient | None = None
+        self.episodes: EpisodeTelemetry | EpisodesClient | None = None  # this connection's telemetry episodes
         self.policy_guard = PolicyGuard(config)  # refuses a policy trained for another controller
         self._realtime = config.backend == "rtde" or config.sim_realtime
         self._failure: BaseException | None = None
@@ -112,6 +116,9 @@ class UrFf(Robot):
         self._coalescing = False  # spline mode: points replaced since the reference last restarted
         self._zero_stream_noted = False  # stream mode: an all-zero sample was logged once
         self._sim_ticks_due = 0.0
+        self.control_process: ControlProcess | None = (
+            None  # the loop's process (config.control_process), while connected
+        )
 
     # --- features --------------------------------------------------------------------------
 
@@ -155,6 +162,40 @@ class UrFf(Robot):
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
         dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs (refuses another LeRobot)
+        self._failure = None
+        self._observed_rotvec.reset()
+        self._cube_rotvec.reset()
+        self._last_pose = self._last_gripper = None
+        if self.config.control_process:
+            # The child process runs _open_control and hosts what it builds; here, its clients.
+            process = self.control_process = start_control_process(self)
+            self.driver, self.runner = DriverClient(process), RunnerClient(process)
+            self.episodes = EpisodesClient(process)
+            self.loop = LoopClient(process)
+        else:
+            self._open_control()
+        try:
+            for camera in self.cameras.values():
+                camera.connect()
+            if self.config.backend == "mujoco":  # set up the renderers now, so the first frame is on time
+                for name, size in self.config.sim_cameras.items():
+                    self.driver.render(name, tuple(size))
+        except BaseException:
+            self._close_connection()
+            raise
+        # The stock CLIs never link the teleoperator to the robot: the connected ones meet it here.
+        rendezvous.join_robot(self, stream=self.config.reference_mode == "stream")
+        logger.info(
+            "%s connected (%s backend, %s mode%s).",
+            self,
+            self.config.backend,
+            self.config.reference_mode,
+            f", control process {self.control_process.pid}" if self.control_process else "",
+        )
+
+    def _open_control(self) -> None:
+        """Driver, gripper and control loop (the F/T bias estimated at rest), the telemetry episodes
+        and, in real time, the control thread: what the control process hosts with ``control_process``."""
         self.driver = self._make_driver()
         self.driver.connect()
         try:
@@ -162,11 +203,6 @@ class UrFf(Robot):
             self.gripper = self._make_gripper()
             if self.gripper is not None:
                 self.gripper.connect()
-            for camera in self.cameras.values():
-                camera.connect()
-            if self.config.backend == "mujoco":  # set up the renderers now, so the first frame is on time
-                for name, size in self.config.sim_cameras.items():
-                    self.driver.render(name, tuple(size))
             self.loop = self._make_loop()
             self.loop.reset()
             if self.loop.conditioner.zeroing:
@@ -177,10 +213,6 @@ class UrFf(Robot):
             self.driver.disconnect()
             self.loop = None  # not connected
             raise
-        self._failure = None
-        self._observed_rotvec.reset()
-        self._cube_rotvec.reset()
-        self._last_pose = self._last_gripper = None
         self.episodes = EpisodeTelemetry(
             self.loop, self.config.telemetry_dir, recording=recording_settings(self.config)
         )
@@ -189,11 +221,32 @@ class UrFf(Robot):
                 self.loop, on_failure=self._on_failure, priority=self.config.control_thread_priority
             )
             self.runner.start()
-        # The stock CLIs never link the teleoperator to the robot: the connected ones meet it here.
-        rendezvous.join_robot(self, stream=self.config.reference_mode == "stream")
-        logger.info(
-            "%s connected (%s backend, %s mode).", self, self.config.backend, self.config.reference_mode
-        )
+
+    def _close_control(self) -> None:
+        """Stop the control thread, save the open episode, stop the robot and close the driver and
+        the gripper (in the control process with ``control_process``: what closing it runs)."""
+        try:
+            if self.runner is not None:
+                self.runner.stop()
+            if self.episodes is not None:
+                self.episodes.stop()
+        finally:
+            self.driver.disconnect()
+            if self.gripper is not None:
+                self.gripper.disconnect()
+
+    def _close_connection(self) -> None:
+        """Close the control (here or its process) and the cameras; not connected afterwards."""
+        try:
+            if self.control_process is not None:
+                self.control_process.close()  # the child runs _close_control
+            elif self.loop is not None:
+                self._close_control()
+        finally:
+            for camera in self.cameras.values():
+                if camera.is_connected:
+                    camera.disconnect()
+            self.loop = self.runner = self.episodes = self.control_process = None
 
     def configure(self) -> None:
         """TCP offset, payload, and F/T zeroing (the robot must be at rest, nothing touching the tool)."""
@@ -276,21 +329,14 @@ class UrFf(Robot):
 
     @check_if_not_connected
     def disconnect(self) -> None:
-        """Stop the control thread, save the open episode, stop the robot and close everything."""
+        """Let the reference come to rest, stop the control thread, save the open episode, stop the
+        robot and close everything (the control process, with ``control_process``)."""
         rendezvous.leave(self)  # no more teleoperators or dataset events
         try:
             if self.runner is not None:
                 self._let_reference_come_to_rest()
-                self.runner.stop()
-            self.episodes.stop()
         finally:
-            self.driver.disconnect()
-            if self.gripper is not None:
-                self.gripper.disconnect()
-            for camera in self.cameras.values():
-                if camera.is_connected:
-                    camera.disconnect()
-            self.loop = self.runner = self.episodes = None
+            self._close_connection()
             logger.info("%s disconnected.", self)
 
     def _let_reference_come_to_rest(self) -> None:
@@ -317,9 +363,7 @@ class UrFf(Robot):
         if self.runner is not None:
             self.runner.check()
         elif self._failure is not None:
-            raise ControlLoopError(
-                f"the control loop stopped: {type(self._failure).__name__}: {self._failure}"
-            ) from self._failure
+            raise loop_stopped(self._failure) from self._failure
 
     def _step_simulation(self) -> None:
         """Lock-step simulation: advance one action period of control ticks."""
@@ -423,7 +467,7 @@ class UrFf(Robot):
         """Offer one target / control point; restart the reference at its current pose after a pause.
         Returns what the reference follows (spline mode: the point stored)."""
         loop, t = self.loop, self.driver.now()
-        last = loop.reference.last_update_time
+        last = loop.snapshot().reference_update_time
         timeout = self.limits.stale_timeout_s
         if last is None or (timeout is not None and t - last > timeout):
             loop.reset_reference(t)
