@@ -20,7 +20,12 @@ import time
 
 import numpy as np
 
-from lerobot_ff.benchmarks.control_load import ACTION_PERIOD_S, CONDITIONS, make_loads
+from lerobot_ff.benchmarks.control_load import (
+    ACTION_PERIOD_S,
+    CONDITIONS,
+    CONTROL_PROCESS_SUFFIX,
+    make_loads,
+)
 from lerobot_ff.benchmarks.report import machine_info, write_report
 from lerobot_ff.control import (
     AdmittanceController,
@@ -31,6 +36,7 @@ from lerobot_ff.control import (
     TelemetryLog,
     VelocityPlant,
 )
+from lerobot_ff.control.process import ControlProcess, DriverClient, Hosted, LoopClient, RunnerClient
 from lerobot_ff.trajectory.reference import MODES, make_reference
 
 PERIOD_S = 0.002
@@ -112,23 +118,31 @@ def time_ticks(mode: str, ticks: int) -> dict:
     }
 
 
-def real_time(duration_s: float, priority: int | None, load=None) -> dict:
+def real_time(duration_s: float, priority: int | None, load=None, control_process: bool = False) -> dict:
     """Run the control thread for duration_s s while the main thread sends 30 Hz actions (and runs
-    ``load``'s main-thread work before each; its own threads run meanwhile)."""
+    ``load``'s main-thread work before each; its own threads run meanwhile). With
+    ``control_process`` the loop and its thread run in their own process (:class:`ControlProcess`)
+    and the actions go through its client."""
     history = int(duration_s / PERIOD_S) + 1000
-    loop = make_loop(HEADLINE_MODE, realtime=True, capacity=history)
-    runner = RealTimeRunner(loop, history=history, priority=priority)
+    started = time.perf_counter()
+    if control_process:
+        process = ControlProcess(lambda: _hosted_loop(history, priority))
+        loop, runner, driver = LoopClient(process), RunnerClient(process), DriverClient(process)
+    else:
+        loop = make_loop(HEADLINE_MODE, realtime=True, capacity=history)
+        runner = RealTimeRunner(loop, history=history, priority=priority)
+        driver = loop.driver
     if load is not None:
         load.start()
-    started = time.perf_counter()
-    runner.start()
+    if not control_process:
+        runner.start()
     start = time.perf_counter()
     next_action = start
     try:
         while (now := time.perf_counter()) < start + duration_s:
             if load is not None:
                 load.frame()
-            t = loop.driver.now()
+            t = driver.now()
             loop.update_reference(t, target_pose(t))
             next_action += ACTION_PERIOD_S
             time.sleep(max(0.0, next_action - time.perf_counter()))
@@ -136,14 +150,29 @@ def real_time(duration_s: float, priority: int | None, load=None) -> dict:
         runner.stop()
         thread_s = time.perf_counter() - started
         load_counts = load.stop() if load is not None else {}
-    runner.check()
-    stats = runner.stats()
+    try:
+        runner.check()
+        stats = runner.stats()
+        stats["sched_fifo"] = runner.realtime_scheduling
+        stats["longest_command_gap_ms"] = (
+            driver.call("longest_command_gap_s") if control_process else driver.longest_command_gap_s()
+        ) * 1e3
+    finally:
+        if control_process:
+            process.close()
     stats["duration_s"] = now - start
     stats["thread_s"] = thread_s  # from start() to the end of stop(): no more periods than this
-    stats["sched_fifo"] = runner.realtime_scheduling
-    stats["longest_command_gap_ms"] = loop.driver.longest_command_gap_s() * 1e3
+    stats["control_process"] = control_process
     stats["load"] = load_counts
     return stats
+
+
+def _hosted_loop(history: int, priority: int | None) -> Hosted:
+    """In the control process: the headline loop and its runner, started."""
+    loop = make_loop(HEADLINE_MODE, realtime=True, capacity=history)
+    runner = RealTimeRunner(loop, history=history, priority=priority)
+    runner.start()
+    return Hosted({"loop": loop, "runner": runner, "driver": loop.driver}, close=runner.stop)
 
 
 def print_table(rows: list[dict], rt: dict[str, dict], passed: dict) -> None:
@@ -166,7 +195,9 @@ def under_load(duration_s: float, priority: int | None, quick: bool) -> dict[str
     runs = {}
     for name in CONDITIONS:
         load = make_loads(name, camera_size, quick)
-        runs[name] = real_time(duration_s, priority, load)
+        runs[name] = real_time(
+            duration_s, priority, load, control_process=name.endswith(CONTROL_PROCESS_SUFFIX)
+        )
         print_condition(name, runs[name])
     return runs
 
@@ -176,7 +207,7 @@ def print_condition(name: str, stats: dict) -> None:
         f"{key} {value:.3g}" for part in stats["load"].values() for key, value in part.items() if value
     )
     print(
-        f"{name:>8}: {stats['ticks']} ticks, period error median {stats['period_error_median_ms']:.3f} ms, "
+        f"{name:>20}: {stats['ticks']} ticks, period error median {stats['period_error_median_ms']:.3f} ms, "
         f"p99 {stats['period_error_p99_ms']:.3f} ms, max {stats['period_error_max_ms']:.2f} ms, "
         f"{stats['late_ticks']} ticks > 1 period late, longest command gap {stats['longest_command_gap_ms']:.2f} ms"
         + (f" ({load})" if load else "")
@@ -184,20 +215,30 @@ def print_condition(name: str, stats: dict) -> None:
 
 
 def load_metrics(runs: dict[str, dict]) -> tuple[dict, dict]:
-    """Metrics and pass/fail of the --load runs: the worst in-process condition decides (the other
-    process is the comparison, not a target)."""
+    """Metrics and pass/fail of the --load runs. Two verdicts on the same targets: the worst
+    in-process condition (the loop in a thread beside the loads) and ``both_control_process`` (the
+    loop in its own process, the loads beside its client); the other process is the comparison."""
     loaded = [stats for name, stats in runs.items() if name in ("policy", "cameras", "both")]
     worst_p99 = max(stats["period_error_p99_ms"] for stats in loaded)
     worst_gap_ms = max(stats["longest_command_gap_ms"] for stats in loaded)
-    metrics = {"load_period_error_p99_ms": worst_p99, "load_longest_command_gap_ms": worst_gap_ms}
+    own = runs["both" + CONTROL_PROCESS_SUFFIX]
+    metrics = {
+        "load_period_error_p99_ms": worst_p99,
+        "load_longest_command_gap_ms": worst_gap_ms,
+        "control_process_load_period_error_p99_ms": own["period_error_p99_ms"],
+        "control_process_load_longest_command_gap_ms": own["longest_command_gap_ms"],
+    }
     for name, stats in runs.items():
         for key in ("period_error_median_ms", "period_error_p99_ms", "period_error_max_ms", "late_ticks"):
             metrics[f"{name}_{key}"] = stats[key]
         metrics[f"{name}_longest_command_gap_ms"] = stats["longest_command_gap_ms"]
+    gap_max_ms = LOAD_TARGETS["load_command_gap_periods_max"] * PERIOD_S * 1e3
+    p99_max_ms = LOAD_TARGETS["load_period_error_p99_ms_max"]
     passed = {
-        "load_period_error_p99_ms_max": worst_p99 <= LOAD_TARGETS["load_period_error_p99_ms_max"],
-        "load_command_gap_periods_max": worst_gap_ms
-        <= LOAD_TARGETS["load_command_gap_periods_max"] * PERIOD_S * 1e3,
+        "load_period_error_p99_ms_max": worst_p99 <= p99_max_ms,
+        "load_command_gap_periods_max": worst_gap_ms <= gap_max_ms,
+        "control_process_load_period_error_p99_ms_max": own["period_error_p99_ms"] <= p99_max_ms,
+        "control_process_load_command_gap_periods_max": own["longest_command_gap_ms"] <= gap_max_ms,
     }
     return metrics, passed
 
@@ -211,6 +252,9 @@ def load_settings(quick: bool) -> dict:
         + (" (quick: the smallest ACT)" if quick else " (ResNet-18, dim_model 512, chunk 100)"),
         "cameras": "front + wrist from MuJoCo's renderer once per action period in the main thread",
         "both_other_process": "policy + cameras in a spawned child process (its own GIL), for comparison",
+        "control_process": "*_control_process: the control loop and its thread in a forked child "
+        "(lerobot_ff.control.process.ControlProcess, as ur_ff's control_process=True), the load and the "
+        "30 Hz actions (through its client) in the benchmark's process",
         "camera_size": [64, 48] if quick else list(LOAD_CAMERA_SIZE),
         "torch_threads": torch.get_num_threads(),
     }

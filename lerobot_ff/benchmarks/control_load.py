@@ -12,8 +12,12 @@
 - ``both_other_process``: the same two in a child process (its own interpreter and GIL), the
   control thread's process only sending the actions: what the loop would see if the GIL were not
   shared, on the same CPUs. The difference to ``both`` is the GIL's share.
+- ``idle_control_process``, ``both_control_process``: the control loop in its own process
+  (:class:`lerobot_ff.control.process.ControlProcess`, what ``ur_ff``'s ``control_process=True``
+  runs), nothing or the policy and the cameras in the benchmark's process, which sends the actions
+  through the loop's client: the realistic setup of a policy beside a ``control_process`` robot.
 
-Every load runs in the process of the control thread and shares its GIL: that is what is measured.
+The other loads run in the process of the control thread and share its GIL: that is what is measured.
 """
 
 from __future__ import annotations
@@ -240,11 +244,21 @@ class OtherProcessLoads:
         return counts
 
 
-CONDITIONS = ("idle", "policy", "cameras", "both", "both_other_process")
+CONTROL_PROCESS_SUFFIX = "_control_process"  # the control loop in its own process, the loads here
+CONDITIONS = (
+    "idle",
+    "policy",
+    "cameras",
+    "both",
+    "both_other_process",
+    "idle" + CONTROL_PROCESS_SUFFIX,
+    "both" + CONTROL_PROCESS_SUFFIX,
+)
 
 
 def make_loads(name: str, camera_size: tuple[int, int], quick: bool) -> Loads | OtherProcessLoads | None:
-    """The loads of condition ``name`` (None for "idle")."""
+    """The loads of condition ``name`` (None for "idle" and "idle_control_process")."""
+    name = name.removesuffix(CONTROL_PROCESS_SUFFIX)
     if name == "idle":
         return None
     if name.endswith("_other_process"):

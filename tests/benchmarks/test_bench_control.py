@@ -40,13 +40,22 @@ def test_quick_control_benchmark_writes_metrics_targets_and_table(tmp_path, caps
 
 @pytest.mark.slow
 def test_quick_control_benchmark_under_load_reports_every_condition_beside_idle(tmp_path, capsys):
-    """--load: idle, the policy, the cameras, both, and both in another process, in one run; every
-    condition reports period error, late ticks and the longest command gap; each load really ran."""
+    """--load: idle, the policy, the cameras, both, both in another process, and the loop in its own
+    process idle and beside both, in one run; every condition reports period error, late ticks and
+    the longest command gap; each load really ran."""
     output = tmp_path / "control.json"
     assert main(["bench", "control", "--quick", "--load", "--output", str(output)]) == 0
     report = json.loads(output.read_text())
     runs = report["load"]
-    assert list(runs) == ["idle", "policy", "cameras", "both", "both_other_process"]
+    assert list(runs) == [
+        "idle",
+        "policy",
+        "cameras",
+        "both",
+        "both_other_process",
+        "idle_control_process",
+        "both_control_process",
+    ]
     for stats in runs.values():
         assert 0 < stats["ticks"] <= stats["thread_s"] * 500 + 1  # paced: no more than 500 Hz periods
         assert stats["longest_command_gap_ms"] >= 1.9  # at least one period between two commands
@@ -54,12 +63,30 @@ def test_quick_control_benchmark_under_load_reports_every_condition_beside_idle(
     assert runs["idle"]["load"] == {}
     assert runs["policy"]["load"]["policy"]["inferences"] >= 1
     assert runs["cameras"]["load"]["cameras"]["frames"] >= 2
-    assert set(runs["both"]["load"]) == set(runs["both_other_process"]["load"]) == {"policy", "cameras"}
+    assert (
+        set(runs["both"]["load"])
+        == set(runs["both_other_process"]["load"])
+        == set(runs["both_control_process"]["load"])
+        == {"policy", "cameras"}
+    )
+    assert runs["idle_control_process"]["load"] == {}
+    assert [name for name, stats in runs.items() if stats["control_process"]] == [
+        "idle_control_process",
+        "both_control_process",
+    ]
     metrics = report["metrics"]
     assert metrics["load_longest_command_gap_ms"] == max(
         runs[name]["longest_command_gap_ms"] for name in ("policy", "cameras", "both")
     )
-    assert {"load_period_error_p99_ms_max", "load_command_gap_periods_max"} <= set(report["passed"])
+    assert metrics["control_process_load_longest_command_gap_ms"] == (
+        runs["both_control_process"]["longest_command_gap_ms"]
+    )
+    assert {
+        "load_period_error_p99_ms_max",
+        "load_command_gap_periods_max",
+        "control_process_load_period_error_p99_ms_max",
+        "control_process_load_command_gap_periods_max",
+    } <= set(report["passed"])
     assert "longest command gap" in capsys.readouterr().out
 
 
