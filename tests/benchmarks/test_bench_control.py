@@ -78,8 +78,9 @@ def test_quick_control_benchmark_under_load_reports_every_condition_beside_idle(
     assert metrics["load_longest_command_gap_ms"] == max(
         runs[name]["longest_command_gap_ms"] for name in ("policy", "cameras", "both")
     )
-    assert metrics["control_process_load_longest_command_gap_ms"] == (
-        runs["both_control_process"]["longest_command_gap_ms"]
+    assert (
+        metrics["control_process_load_longest_command_gap_ms"]
+        == (runs["both_control_process"]["longest_command_gap_ms"])
     )
     assert {
         "load_period_error_p99_ms_max",
