@@ -13,7 +13,8 @@ and is raised as :class:`ControlLoopError` (same message, the original as ``__ca
 next :meth:`RunnerClient.check`. An exception raised by a request in the child is raised in the
 caller. A child that died (killed, crashed) is reported as :class:`ControlLoopError` by the next
 request; nothing in this process can then stop the robot (the robot's own watchdog must). A child
-whose caller died (the pipe closes) closes what it hosts and exits.
+whose caller died (the pipe closes) or that is terminated (SIGTERM: multiprocessing ends daemonic
+children so when the caller exits without closing it) closes what it hosts and exits.
 
 Why fork: the child starts as a copy of the caller, so whatever builds the loop (a robot's own
 methods, a test's fake SDK patched into its modules) runs there as it would here, in milliseconds
@@ -172,6 +173,9 @@ def _serve(build: Callable[[], Hosted], conn) -> None:
     until the caller's end of the pipe closes."""
     # Ctrl-C reaches every process of the terminal's group: the caller decides when to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # SIGTERM (multiprocessing terminates daemonic children when the caller exits without closing
+    # this one) ends the serving loop below, so what the child hosts is closed (the robot stopped).
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
         hosted = build()
     except BaseException as exc:  # noqa: BLE001 - the caller raises it
@@ -199,6 +203,10 @@ def _serve(build: Callable[[], Hosted], conn) -> None:
     finally:
         hosted.close()
         conn.close()
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(f"signal {signal.Signals(signum).name}")
 
 
 def _reply(conn, status: str, value, cause: BaseException | None = None) -> None:

@@ -1,6 +1,8 @@
 """ControlLoop.tick and RealTimeRunner: NaN handling, reference faults, force stop, servoL,
-telemetry files, allocation-free ticks, and failures surfacing in the caller's thread."""
+telemetry files, allocation-free ticks, and failures surfacing in the caller's thread (and, with
+the loop in its own process, in the caller's process)."""
 
+import os
 import threading
 import time
 import tracemalloc
@@ -23,7 +25,9 @@ from lerobot_ff.control import (
     VelocityPlant,
     WrenchConditioner,
 )
+from lerobot_ff.control.process import ControlProcess, Hosted, LoopClient, RunnerClient
 from lerobot_ff.trajectory.reference import make_reference
+from tests.helpers.robots import wait_for
 
 HOME = np.array([0.4, 0.0, 0.3, 0.0, 3.0, 0.0])
 TELEMETRY_KEYS = {"t", "x_d", "xd_d", "xdd_d", "x", "xd", "wrench", "command", "limit_flags", "gripper_d"}
@@ -263,3 +267,42 @@ def test_runner_timing_stats():
     assert 0 < stats["ticks"] <= elapsed / loop.dt + 1
     assert stats["period_error_median_ms"] >= 0 and stats["late_ticks"] <= stats["ticks"]
     assert stats["compute_median_us"] > 0
+
+
+def hosted_failing_loop() -> Hosted:
+    """In the control process: a loop on a driver that refuses its 100th command, its runner started."""
+    driver = FailingDriver(fail_after=100)
+    loop, _ = make_loop(driver=driver)
+    runner = RealTimeRunner(loop)
+    runner.start()
+    return Hosted({"loop": loop, "runner": runner, "driver": driver}, close=runner.stop)
+
+
+def test_control_process_runs_the_loop_and_raises_its_failure_in_the_caller():
+    process = ControlProcess(hosted_failing_loop)
+    try:
+        loop, runner = LoopClient(process), RunnerClient(process)
+        assert process.pid != os.getpid() and loop.dt == pytest.approx(0.002)
+        np.testing.assert_allclose(loop.snapshot().tcp_pose, HOME, atol=1e-9)
+        wait_for(lambda: not runner.running)
+        with pytest.raises(ControlLoopError, match="protective stop") as info:
+            runner.check()  # the runner's own message, its cause attached
+        assert isinstance(info.value.__cause__, DriverError)
+        assert process.attribute("driver", "stops") == 1  # the child stopped the robot
+        with pytest.raises(AttributeError, match="no_such_method"):
+            process.call("loop", "no_such_method")  # a request's error is raised here
+    finally:
+        process.close()
+    assert process.process.exitcode == 0 and not process.alive
+    with pytest.raises(ControlLoopError, match="closed"):
+        runner.check()
+    process.close()  # idempotent
+
+
+def refused_build() -> Hosted:
+    raise DriverError("could not connect to the UR at 10.9.9.9")
+
+
+def test_a_failed_build_is_raised_by_the_constructor():
+    with pytest.raises(DriverError, match="could not connect to the UR at 10.9.9.9"):
+        ControlProcess(refused_build)

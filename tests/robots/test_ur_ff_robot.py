@@ -21,6 +21,7 @@ from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_featu
 
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS, telemetry_path
 from lerobot_ff.control import ControlLoopError, DriverError, Limit
+from lerobot_ff.datasets import read_provenance
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from tests.helpers.robots import pose_action, pose_of, rtde_robot, send_ramp, wait_for
 from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
@@ -301,32 +302,66 @@ def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(
     assert not robot.is_connected
 
 
+def robot_dataset(robot, root) -> LeRobotDataset:
+    """A dataset with the robot's features, as lerobot-record creates it."""
+    features = {
+        **hw_to_dataset_features(robot.action_features, "action"),
+        **hw_to_dataset_features(robot.observation_features, "observation"),
+    }
+    return LeRobotDataset.create("test/ur_ff_rtde", fps=int(FPS), features=features, root=root)
+
+
+def record_frames(robot, dataset, frames: int, step_m: float = 0.0) -> list[np.ndarray]:
+    """lerobot-record's loop at 30 fps (wall clock): observe, act (the pose moved by ``step_m`` in
+    x), add the frame. Returns each frame's action as the dataset stores it."""
+    actions, next_time = [], time.perf_counter()
+    for _ in range(frames):
+        observation = robot.get_observation()
+        target = pose_of(observation)
+        target[0] += step_m
+        sent = robot.send_action(pose_action(target, 0.0))
+        frame = {
+            **build_dataset_frame(dataset.features, observation, prefix="observation"),
+            **build_dataset_frame(dataset.features, sent, prefix="action"),
+            "task": "hold",
+        }
+        dataset.add_frame(frame)
+        actions.append(np.asarray(frame["action"], np.float32))
+        next_time += 1 / FPS
+        time.sleep(max(0.0, next_time - time.perf_counter()))
+    return actions
+
+
+def test_recorded_episodes_are_saved_with_their_frames_and_provenance(fake_ur, tmp_path, control_process):
+    """The dataset's save_episode writes each episode's log, with the frames' identity, and the
+    recording's provenance (from the control process with control_process=True)."""
+    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None, control_process=control_process)
+    robot.connect()
+    dataset = robot_dataset(robot, tmp_path / "data")
+    try:
+        recorded = []
+        for step in (0.001, -0.001):
+            recorded.append(record_frames(robot, dataset, 8, step))
+            dataset.save_episode()
+        dataset.finalize()
+    finally:
+        robot.disconnect()
+    assert read_provenance(tmp_path / "data")["recording"]["episodes"] == [0, 1]
+    for index, actions in enumerate(recorded):
+        with np.load(telemetry_path(tmp_path / "data", index)) as log:
+            np.testing.assert_array_equal(log["frame_action"], np.stack(actions))
+            assert log["t"][0] == pytest.approx(0.0, abs=0.003) and log["t"][-1] > 7 / FPS
+            assert np.all(np.diff(log["frame_t"]) > 0)
+
+
 def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path, control_process):
     """The real control thread logs while a real dataset takes frames at 30 fps; a protective stop
     mid-episode saves the episode's log where save_episode would have."""
     robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None, control_process=control_process)
     robot.connect()
-    features = {
-        **hw_to_dataset_features(robot.action_features, "action"),
-        **hw_to_dataset_features(robot.observation_features, "observation"),
-    }
-    dataset = LeRobotDataset.create(
-        "test/ur_ff_failure", fps=int(FPS), features=features, root=tmp_path / "data"
-    )
+    dataset = robot_dataset(robot, tmp_path / "data")
     try:
-        next_time = time.perf_counter()
-        for _ in range(10):
-            observation = robot.get_observation()
-            sent = robot.send_action(pose_action(pose_of(observation), 0.0))
-            dataset.add_frame(
-                {
-                    **build_dataset_frame(features, observation, prefix="observation"),
-                    **build_dataset_frame(features, sent, prefix="action"),
-                    "task": "hold",
-                }
-            )
-            next_time += 1 / FPS
-            time.sleep(max(0.0, next_time - time.perf_counter()))
+        record_frames(robot, dataset, 10)
         fake_ur.protective_stop()
         wait_for(lambda: not robot.runner.running)
         with pytest.raises(ControlLoopError, match="protective stop"):
