@@ -126,7 +126,8 @@ def real_time(duration_s: float, priority: int | None, load=None, control_proces
     history = int(duration_s / PERIOD_S) + 1000
     started = time.perf_counter()
     if control_process:
-        process = ControlProcess(lambda: _hosted_loop(history, priority))
+        serve_priority = None if priority is None else priority - 1  # as ur_ff's control process
+        process = ControlProcess(lambda: _hosted_loop(history, priority), serve_priority=serve_priority)
         loop, runner, driver = LoopClient(process), RunnerClient(process), DriverClient(process)
     else:
         loop = make_loop(HEADLINE_MODE, realtime=True, capacity=history)

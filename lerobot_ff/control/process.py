@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import pickle
 import signal
 import threading
@@ -63,16 +64,26 @@ class ControlProcess:
         build: called in the child after the fork; its exception is raised here by the constructor.
         name: the child process's name.
         start_timeout_s: how long ``build`` may take, s.
+        serve_priority: SCHED_FIFO priority (1..99) of the child's thread that answers requests;
+            None: normal scheduling. It holds the child's GIL while it answers: at normal priority,
+            a busy machine can preempt it there and hold the control thread off (give it one below
+            the control thread's). Refused by the OS: a warning, normal scheduling.
     """
 
     def __init__(
-        self, build: Callable[[], Hosted], name: str = "lerobot-ff-control", start_timeout_s=START_TIMEOUT_S
+        self,
+        build: Callable[[], Hosted],
+        name: str = "lerobot-ff-control",
+        start_timeout_s: float = START_TIMEOUT_S,
+        serve_priority: int | None = None,
     ):
         context = multiprocessing.get_context("fork")
         self._conn, child_conn = context.Pipe(duplex=True)
         self._lock = threading.Lock()  # one request at a time on the pipe
         self._closed = False
-        self.process = context.Process(target=_serve, args=(build, child_conn), name=name, daemon=True)
+        self.process = context.Process(
+            target=_serve, args=(build, child_conn, serve_priority), name=name, daemon=True
+        )
         with warnings.catch_warnings():
             # Python 3.12 warns that fork() in a process with threads may deadlock the child: ours
             # touches no lock another thread may hold (module docstring, "Why fork").
@@ -168,9 +179,9 @@ class ControlProcess:
         )
 
 
-def _serve(build: Callable[[], Hosted], conn) -> None:
-    """The child: build, answer "ready" (or build's exception), then serve requests until "close" or
-    until the caller's end of the pipe closes."""
+def _serve(build: Callable[[], Hosted], conn, priority: int | None) -> None:
+    """The child: build, answer "ready" (or build's exception), then serve requests (at SCHED_FIFO
+    ``priority`` if given) until "close" or until the caller's end of the pipe closes."""
     # Ctrl-C reaches every process of the terminal's group: the caller decides when to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # SIGTERM (multiprocessing terminates daemonic children when the caller exits without closing
@@ -181,6 +192,15 @@ def _serve(build: Callable[[], Hosted], conn) -> None:
     except BaseException as exc:  # noqa: BLE001 - the caller raises it
         _reply(conn, "raise", exc, exc.__cause__)
         return
+    if priority is not None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # this thread
+        except (OSError, AttributeError) as exc:
+            logger.warning(
+                "the control process answers with normal scheduling (SCHED_FIFO %s refused: %s)",
+                priority,
+                exc,
+            )
     _reply(conn, "ok", None)
     try:
         while True:

@@ -59,6 +59,10 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     limits are :class:`SafetyLimitFlags`: every field of
     :class:`lerobot_ff.control.safety.SafetyLimits`, with its default (the workspace box is the
     cell's), as a flat flag (``--robot.max_linear_speed_mps``).
+
+    ``control_process`` (default False) runs the 500 Hz control loop in its own process, out of
+    reach of the GIL of a policy and cameras in the LeRobot process (rtde backend only; its comment
+    below says what moves there and what it costs; README, *Running on a Universal Robot*, item 6).
     """
 
     # Robot and backend
@@ -74,8 +78,9 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     # layer, failure semantics (a fault stops the robot there and is raised from the next send_action;
     # a dead child is raised too) and telemetry files. Use it when a policy runs in the same process
     # (lerobot-record/-rollout with a policy): check with `lerobot-ff bench control --load`. Each
-    # send_action / get_observation then costs a few round trips to the child (~0.1 ms each, more on a
-    # loaded machine). Off by default: the tests that exercise the real-time paths run both ways, but a
+    # send_action / get_observation then costs a few round trips to the child (~0.2 ms each on the 2-core
+    # development machine; with control_thread_priority the child answers at SCHED_FIFO one below the control
+    # thread). Off by default: the tests that exercise the real-time paths run both ways, but a
     # real UR has run only in-process. Not with backend "mujoco" (lock-step steps the loop from
     # send_action, and the cameras and cube are read from the simulation in this process).
     control_process: bool = False

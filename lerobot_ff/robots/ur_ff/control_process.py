@@ -124,7 +124,9 @@ class EpisodesClient:
 def start_control_process(robot) -> ControlProcess:
     """Fork the control process of ``robot`` (a ``UrFf``): the child's copy of the robot runs its
     ``_open_control`` and hosts its loop, runner, driver and episodes; closing it lets the runner
-    stop, saves the open episode and closes the driver and gripper."""
+    stop, saves the open episode and closes the driver and gripper. With
+    ``control_thread_priority`` the child's thread that answers the robot runs at SCHED_FIFO one
+    below it."""
 
     def build() -> Hosted:
         robot._open_control()
@@ -136,4 +138,6 @@ def start_control_process(robot) -> ControlProcess:
         }
         return Hosted(targets, close=robot._close_control)
 
-    return ControlProcess(build, name=f"{robot}-control")
+    priority = robot.config.control_thread_priority
+    serve_priority = None if priority is None else max(priority - 1, 1)  # below the control thread
+    return ControlProcess(build, name=f"{robot}-control", serve_priority=serve_priority)
