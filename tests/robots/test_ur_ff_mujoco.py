@@ -4,11 +4,14 @@ import time
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS
+from lerobot_ff.control.safety import Limit
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.sim.driver import MAX_LAG_S
 from lerobot_ff.trajectory.so3 import rotvec_difference
+from tests.helpers.robots import pose_action, pose_of, sim_robot
 
 pytest.importorskip("mujoco")
 
@@ -203,6 +206,46 @@ def test_lock_step_spline_at_500_hz_appends_every_control_point(tmp_path, caplog
         robot.disconnect()
 
 
+def test_a_period_without_an_action_runs_the_control_ticks_on_the_same_grid(tmp_path):
+    """``step_without_action`` advances one action period as ``send_action`` does (lerobot-rollout
+    sends nothing while the policy has no action): the reference runs on, goes stale after 0.5 s and
+    the robot rests; the ticks of sent and idle periods add up to one grid of 1/15 s periods."""
+    robot = make(
+        tmp_path, reference_mode="finite_difference", action_fps=15.0, sim_cameras={}, telemetry_dir=None
+    )
+    robot.connect()
+    try:
+        start = np.array([robot.get_observation()[key] for key in POSE_KEYS])
+        t_start = robot.now()
+        target = start.copy()
+        for k in range(1, 6):  # 5 periods at 3 cm/s in y
+            target[1] = start[1] + 0.002 * k
+            robot.send_action(dict(zip(POSE_KEYS, target.tolist(), strict=True)))
+        assert robot.loop.snapshot().tcp_twist[1] > 0.01  # moving
+        for _ in range(15):  # 1 s without an action
+            robot.step_without_action()
+        assert round((robot.now() - t_start) * 500) == int(20 * 500 / 15)  # 666 ticks: one grid
+        rows = robot.loop.telemetry_since(t_start + 5 / 15 + 0.55)
+        assert len(rows["t"]) > 100 and np.all(rows["limit_flags"] & Limit.STALE)  # stale: commanded to rest
+        assert np.abs(robot.loop.snapshot().tcp_twist[:3]).max() < 1e-3  # at rest
+        target[1] += 0.01
+        robot.send_action(dict(zip(POSE_KEYS, target.tolist(), strict=True)))  # restarts the reference
+        assert round((robot.now() - t_start) * 500) == int(21 * 500 / 15)
+        assert not np.any(robot.loop.telemetry_since(robot.now() - 0.02)["limit_flags"] & Limit.STALE)
+    finally:
+        robot.disconnect()
+
+
+def test_a_period_without_an_action_is_refused_in_real_time(tmp_path):
+    robot = make(tmp_path, sim_realtime=True, sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    try:
+        with pytest.raises(RuntimeError, match="lock-step"):
+            robot.step_without_action()
+    finally:
+        robot.disconnect()
+
+
 def test_environment_state_is_the_cubes_pose_and_off_by_default(tmp_path):
     from lerobot_ff.contracts import ENVIRONMENT_STATE_KEYS
 
@@ -228,3 +271,27 @@ def test_environment_state_is_the_cubes_pose_and_off_by_default(tmp_path):
 def test_environment_state_is_refused_on_hardware():
     with pytest.raises(ValueError, match="sim_environment_state needs backend 'mujoco'"):
         UrFfConfig(backend="rtde", sim_environment_state=True)
+
+
+@pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
+def test_an_orientation_step_settles_without_a_rotational_oscillation(mode):
+    """A 0.1 rad turn of the target (one action) must come to rest. speedL ramps the rotation at its
+    one acceleration; given the linear limit (5) it lagged commands changing at up to 15 rad/s^2 and
+    the rotational admittance swung on at the 1.5 rad/s speed limit (~1.75 Hz) for good."""
+    from lerobot_ff.control.telemetry import TelemetryLog
+
+    robot = sim_robot(reference_mode=mode, action_fps=15.0, sim_cameras={}, telemetry_dir=None)
+    robot.connect()
+    try:
+        target = pose_of(robot.get_observation())
+        target[3:] = (Rotation.from_rotvec([0.1, 0.0, 0.0]) * Rotation.from_rotvec(target[3:])).as_rotvec()
+        robot.loop.swap_telemetry(TelemetryLog())
+        for _ in range(15 * 4):  # 4 s
+            robot.send_action(pose_action(target, 0.0))
+        rows = robot.loop.swap_telemetry(TelemetryLog()).arrays()
+        last_second = rows["command"][-500:, 3:]
+        assert np.linalg.norm(last_second, axis=1).max() < 1e-3, "the rotation still moves after 3 s"
+        assert not np.any(rows["limit_flags"][-500:]), "limits still shape the command after 3 s"
+        assert rotation_angle(pose_of(robot.get_observation())[3:], target[3:]) < 2e-3
+    finally:
+        robot.disconnect()
