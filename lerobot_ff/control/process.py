@@ -82,7 +82,7 @@ class ControlProcess:
         self._lock = threading.Lock()  # one request at a time on the pipe
         self._closed = False
         self.process = context.Process(
-            target=_serve, args=(build, child_conn, serve_priority), name=name, daemon=True
+            target=_serve, args=(build, child_conn, self._conn, serve_priority), name=name, daemon=True
         )
         with warnings.catch_warnings():
             # Python 3.12 warns that fork() in a process with threads may deadlock the child: ours
@@ -179,9 +179,10 @@ class ControlProcess:
         )
 
 
-def _serve(build: Callable[[], Hosted], conn, priority: int | None) -> None:
+def _serve(build: Callable[[], Hosted], conn, callers_end, priority: int | None) -> None:
     """The child: build, answer "ready" (or build's exception), then serve requests (at SCHED_FIFO
     ``priority`` if given) until "close" or until the caller's end of the pipe closes."""
+    callers_end.close()  # the fork copied it: kept open here, the caller's death would never close the pipe
     # Ctrl-C reaches every process of the terminal's group: the caller decides when to stop.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # SIGTERM (multiprocessing terminates daemonic children when the caller exits without closing
@@ -305,12 +306,19 @@ class RunnerClient:
 
 
 class DriverClient:
-    """The caller's side of the child's driver: its clock (s), and named driver calls."""
+    """The caller's side of the child's driver: its clock (s), and named driver calls.
 
-    def __init__(self, process: ControlProcess):
+    ``clock``: the driver's clock when it is one both processes read alike (``time.monotonic``:
+    CLOCK_MONOTONIC is the system's), read here without a round trip; None asks the child.
+    """
+
+    def __init__(self, process: ControlProcess, clock: Callable[[], float] | None = None):
         self._process = process
+        self._clock = clock
 
     def now(self) -> float:
+        if self._clock is not None:
+            return self._clock()
         return self._process.call("driver", "now")
 
     def call(self, method: str, *args):

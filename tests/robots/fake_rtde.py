@@ -78,6 +78,14 @@ class FakeUR:
                 return
             threading.Thread(target=self._answer, args=(conn,), daemon=True).start()
 
+    def _snapshot(self) -> tuple[str, dict[str, dict[str, tuple[str, object]]]]:
+        """Every state query of both interfaces, answered at once (ForwardedInterface)."""
+        local = {kind: INTERFACES[kind](self.hostname) for kind in INTERFACES}
+        return "ok", {
+            kind: {name: _answer_of(getattr(local[kind], name)) for name in names}
+            for kind, names in STATE_QUERIES.items()
+        }
+
     def _answer(self, conn) -> None:
         """One forwarded interface: its constructor's arguments, then (method, args) per call."""
         kind, args = conn.recv()
@@ -88,7 +96,7 @@ class FakeUR:
             except (EOFError, OSError):
                 return
             if name == "_snapshot":
-                conn.send(_snapshot(interface, *call_args))
+                conn.send(self._snapshot())
             else:
                 conn.send(_answer_of(lambda: getattr(interface, name)(*call_args)))  # noqa: B023
 
@@ -151,22 +159,22 @@ class ForwardedInterface:
     """An interface made in a process forked from its FakeUR's: each call is answered there
     (:meth:`FakeUR.serve`); ``initPeriod``/``waitPeriod`` pace here, the controller's clock runs there.
 
-    The state queries (:data:`STATE_QUERIES`) answer from one snapshot of them all, taken by the
+    The state queries (:data:`STATE_QUERIES`, of both interfaces) answer from one snapshot of them
+    all, shared by the interfaces of one FakeUR in this process and taken by the
     first query after any other call of this process (a command, ``waitPeriod``) and at most half
     a period old: one round trip per tick's state read instead of one per value, and every query
     after a command sees what the command did."""
 
     calls = 0  # calls other than state queries in this process: each invalidates every snapshot
+    snapshots: dict[str, tuple[int, float, dict]] = {}  # per FakeUR address: (calls, perf_counter s, answers)
 
     def __init__(self, robot: FakeUR, kind: str, args: tuple):
         self._conn = Client(robot.address, family="AF_UNIX")
         self._conn.send((kind, args))
         frequency = args[0] if args else -1.0
         self._period_s = 1.0 / frequency if frequency > 0 else robot.period_s
+        self._kind, self._address = kind, robot.address
         self._queries = STATE_QUERIES[kind]
-        self._state: dict[str, tuple[str, object]] = {}
-        self._state_time = -np.inf  # s, perf_counter when the snapshot was taken
-        self._state_calls = -1  # ForwardedInterface.calls then
 
     def _call(self, name: str, *args):
         ForwardedInterface.calls += 1
@@ -175,11 +183,12 @@ class ForwardedInterface:
 
     def _query(self, name: str):
         now = time.perf_counter()
-        if now - self._state_time > self._period_s / 2 or self._state_calls != ForwardedInterface.calls:
-            self._conn.send(("_snapshot", (self._queries,)))
-            self._state = _unpack(self._conn.recv())
-            self._state_time, self._state_calls = now, ForwardedInterface.calls
-        return _unpack(self._state[name])
+        calls, taken, state = ForwardedInterface.snapshots.get(self._address, (-1, -np.inf, None))
+        if now - taken > self._period_s / 2 or calls != ForwardedInterface.calls:
+            self._conn.send(("_snapshot", ()))
+            state = _unpack(self._conn.recv())
+            ForwardedInterface.snapshots[self._address] = (ForwardedInterface.calls, now, state)
+        return _unpack(state[self._kind][name])
 
     def initPeriod(self) -> datetime.timedelta:
         return datetime.timedelta(seconds=time.perf_counter())
@@ -209,11 +218,6 @@ def _unpack(answer: tuple[str, object]):
     if status == "raise":
         raise RuntimeError(value)
     return value
-
-
-def _snapshot(interface, names: tuple[str, ...]) -> tuple[str, dict[str, tuple[str, object]]]:
-    """Every state query's answer at once (ForwardedInterface)."""
-    return "ok", {name: _answer_of(getattr(interface, name)) for name in names}
 
 
 def _forwarded_or_new(cls, kind: str, hostname: str, args: tuple):

@@ -169,7 +169,8 @@ class UrFf(Robot):
         if self.config.control_process:
             # The child process runs _open_control and hosts what it builds; here, its clients.
             process = self.control_process = start_control_process(self)
-            self.driver, self.runner = DriverClient(process), RunnerClient(process)
+            self.driver = DriverClient(process, clock=RtdeDriver.clock)  # the child's driver clock
+            self.runner = RunnerClient(process)
             self.episodes = EpisodesClient(process)
             self.loop = LoopClient(process)
         else:

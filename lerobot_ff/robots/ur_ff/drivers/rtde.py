@@ -157,8 +157,10 @@ class RtdeDriver:
 
     # --- state -----------------------------------------------------------------------------
 
+    clock = staticmethod(time.monotonic)  # s; the system's, so another process reads it alike
+
     def now(self) -> float:
-        return time.monotonic()
+        return self.clock()
 
     def read_state(self) -> RobotState:
         control, receive = self._interfaces()
