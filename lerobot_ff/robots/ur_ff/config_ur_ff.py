@@ -80,8 +80,8 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     # (lerobot-record/-rollout with a policy): check with `lerobot-ff bench control --load`. Each
     # send_action / get_observation then costs a few round trips to the child (~0.2 ms each on the 2-core
     # development machine; with control_thread_priority the child answers at SCHED_FIFO one below the control
-    # thread). Off by default: the tests that exercise the real-time paths run both ways, but a
-    # real UR has run only in-process. Not with backend "mujoco" (lock-step steps the loop from
+    # thread). Off by default: the fake-controller tests of the life cycle, failures, telemetry
+    # and watchdog run both ways, but a real UR has run only in-process. Not with backend "mujoco" (lock-step steps the loop from
     # send_action, and the cameras and cube are read from the simulation in this process).
     control_process: bool = False
     # rtde: the controller stops the robot if no command arrives for 1/f s (a frozen Python process);
