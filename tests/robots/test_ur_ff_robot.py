@@ -3,7 +3,12 @@ telemetry episodes and every failure path, with the real control thread at 500 H
 
 import inspect
 import logging
+import multiprocessing
+import os
+import signal
+import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +24,7 @@ from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_featu
 
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS, telemetry_path
 from lerobot_ff.control import ControlLoopError, DriverError, Limit
+from lerobot_ff.datasets import read_provenance
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from tests.helpers.robots import pose_action, pose_of, rtde_robot, send_ramp, wait_for
 from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
@@ -81,6 +87,7 @@ def test_registered_and_features(fake_ur, tmp_path):
         ({"workspace_min_m": [0, 0, 2.0]}, "min < max"),
         ({"tcp_offset": [0, 0, 0.1]}, "tcp_offset"),
         ({"backend": "mujoco", "gripper": "robotiq"}, "gripper"),
+        ({"backend": "mujoco", "control_process": True}, "control_process needs backend 'rtde'"),
     ],
 )
 def test_bad_config_is_rejected(tmp_path, overrides, message):
@@ -88,9 +95,14 @@ def test_bad_config_is_rejected(tmp_path, overrides, message):
         UrFf(UrFfConfig(calibration_dir=tmp_path, **overrides))
 
 
-def test_connect_configures_and_observes(fake_ur, tmp_path):
+def test_connect_configures_and_observes(fake_ur, tmp_path, control_process):
     robot = rtde_robot(
-        fake_ur, tmp_path, payload_mass_kg=1.1, payload_cog_m=[0.0, 0.0, 0.06], observe_twist=True
+        fake_ur,
+        tmp_path,
+        payload_mass_kg=1.1,
+        payload_cog_m=[0.0, 0.0, 0.06],
+        observe_twist=True,
+        control_process=control_process,
     )
     robot.connect()
     try:
@@ -110,6 +122,8 @@ def test_connect_configures_and_observes(fake_ur, tmp_path):
 
 
 def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path):
+    # In-process only: with control_process the fake controller answers each tick's RTDE calls over
+    # a socket from this process, and on a loaded machine its ticks fall behind its plant's clock.
     robot = rtde_robot(fake_ur, tmp_path, reference_mode="finite_difference", interpolation="linear")
     robot.connect()
     try:
@@ -203,10 +217,15 @@ def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
         robot.disconnect()
 
 
-def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
+def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path, control_process):
     timeout = 0.2
     robot = rtde_robot(
-        fake_ur, tmp_path, reference_mode="stream", stale_timeout_s=timeout, stream_cutoff_hz=None
+        fake_ur,
+        tmp_path,
+        reference_mode="stream",
+        stale_timeout_s=timeout,
+        stream_cutoff_hz=None,
+        control_process=control_process,
     )
     robot.connect()
     try:
@@ -251,12 +270,15 @@ def test_stream_mode_stale_stream_stops_within_timeout(fake_ur, tmp_path):
         (lambda ur: ur.protective_stop(), "protective stop"),
         (lambda ur: ur.emergency_stop(), "emergency stop"),
         (lambda ur: ur.kill_script(), "control script is not running"),
-        (lambda ur: ur.drop_connection(), "lost the RTDE"),
+        # read by the tick's state query, or (dropped between the read and the command) by its speedL
+        (lambda ur: ur.drop_connection(), "lost the RTDE|RTDE control: not connected"),
     ],
     ids=["command_false", "protective_stop", "emergency_stop", "dead_script", "dropped_connection"],
 )
-def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_path, fault, cause):
-    robot = rtde_robot(fake_ur, tmp_path)
+def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(
+    fake_ur, tmp_path, fault, cause, control_process
+):
+    robot = rtde_robot(fake_ur, tmp_path, control_process=control_process)
     robot.connect()
     robot.start_episode(0)
     start = pose_of(robot.get_observation())
@@ -269,42 +291,77 @@ def test_failure_stops_loop_raises_in_caller_and_saves_telemetry(fake_ur, tmp_pa
         robot.get_observation()
     saved = tmp_path / "meta" / "ff_telemetry" / "episode_000000.npz"
     with np.load(saved) as log:
-        assert len(log["t"]) > 100 and log["t"][0] < 0.01
+        # 0.3 s of ramp and more, from the episode's start (fewer ticks, and later, on a loaded machine)
+        assert len(log["t"]) > 50 and log["t"][0] < 0.05
     robot.disconnect()
     names = fake_ur.names()
     assert names[-2:] == ["stopScript", "disconnect"]
-    if cause != "lost the RTDE":
+    if not cause.startswith("lost the RTDE"):
         assert "speedStop" in names[names.index("speedL") :]
         assert np.all(fake_ur.plant.twist_command == 0.0)
     assert not robot.is_connected
 
 
-def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path):
-    """The real control thread logs while a real dataset takes frames at 30 fps; a protective stop
-    mid-episode saves the episode's log where save_episode would have."""
-    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None)
-    robot.connect()
+def robot_dataset(robot, root) -> LeRobotDataset:
+    """A dataset with the robot's features, as lerobot-record creates it."""
     features = {
         **hw_to_dataset_features(robot.action_features, "action"),
         **hw_to_dataset_features(robot.observation_features, "observation"),
     }
-    dataset = LeRobotDataset.create(
-        "test/ur_ff_failure", fps=int(FPS), features=features, root=tmp_path / "data"
-    )
+    return LeRobotDataset.create("test/ur_ff_rtde", fps=int(FPS), features=features, root=root)
+
+
+def record_frames(robot, dataset, frames: int, step_m: float = 0.0) -> list[np.ndarray]:
+    """lerobot-record's loop at 30 fps (wall clock): observe, act (the pose moved by ``step_m`` in
+    x), add the frame. Returns each frame's action as the dataset stores it."""
+    actions, next_time = [], time.perf_counter()
+    for _ in range(frames):
+        observation = robot.get_observation()
+        target = pose_of(observation)
+        target[0] += step_m
+        sent = robot.send_action(pose_action(target, 0.0))
+        frame = {
+            **build_dataset_frame(dataset.features, observation, prefix="observation"),
+            **build_dataset_frame(dataset.features, sent, prefix="action"),
+            "task": "hold",
+        }
+        dataset.add_frame(frame)
+        actions.append(np.asarray(frame["action"], np.float32))
+        next_time += 1 / FPS
+        time.sleep(max(0.0, next_time - time.perf_counter()))
+    return actions
+
+
+def test_recorded_episodes_are_saved_with_their_frames_and_provenance(fake_ur, tmp_path, control_process):
+    """The dataset's save_episode writes each episode's log, with the frames' identity, and the
+    recording's provenance (from the control process with control_process=True)."""
+    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None, control_process=control_process)
+    robot.connect()
+    dataset = robot_dataset(robot, tmp_path / "data")
     try:
-        next_time = time.perf_counter()
-        for _ in range(10):
-            observation = robot.get_observation()
-            sent = robot.send_action(pose_action(pose_of(observation), 0.0))
-            dataset.add_frame(
-                {
-                    **build_dataset_frame(features, observation, prefix="observation"),
-                    **build_dataset_frame(features, sent, prefix="action"),
-                    "task": "hold",
-                }
-            )
-            next_time += 1 / FPS
-            time.sleep(max(0.0, next_time - time.perf_counter()))
+        recorded = []
+        for step in (0.001, -0.001):
+            recorded.append(record_frames(robot, dataset, 8, step))
+            dataset.save_episode()
+        dataset.finalize()
+    finally:
+        robot.disconnect()
+    assert read_provenance(tmp_path / "data")["recording"]["episodes"] == [0, 1]
+    for index, actions in enumerate(recorded):
+        with np.load(telemetry_path(tmp_path / "data", index)) as log:
+            np.testing.assert_array_equal(log["frame_action"], np.stack(actions))
+            assert 0.0 <= log["t"][0] < 0.01 and log["t"][-1] > 7 / FPS  # from the first frame on
+            assert np.all(np.diff(log["frame_t"]) > 0)
+
+
+def test_failure_mid_episode_leaves_the_dataset_episode_log_saved(fake_ur, tmp_path, control_process):
+    """The real control thread logs while a real dataset takes frames at 30 fps; a protective stop
+    mid-episode saves the episode's log where save_episode would have."""
+    robot = rtde_robot(fake_ur, tmp_path, telemetry_dir=None, control_process=control_process)
+    robot.connect()
+    dataset = robot_dataset(robot, tmp_path / "data")
+    try:
+        record_frames(robot, dataset, 10)
         fake_ur.protective_stop()
         wait_for(lambda: not robot.runner.running)
         with pytest.raises(ControlLoopError, match="protective stop"):
@@ -402,8 +459,63 @@ def connected(fake_ur, tmp_path):
     robot.disconnect()
 
 
-def test_unreachable_robot_names_the_address_and_remote_control(fake_ur, tmp_path):
-    robot = UrFf(UrFfConfig(robot_ip="10.9.9.9", calibration_dir=tmp_path))
+def test_unreachable_robot_names_the_address_and_remote_control(fake_ur, tmp_path, control_process):
+    robot = UrFf(UrFfConfig(robot_ip="10.9.9.9", calibration_dir=tmp_path, control_process=control_process))
     with pytest.raises(DriverError, match=r"could not connect to the UR at 10\.9\.9\.9 .*Remote Control"):
         robot.connect()
     assert not robot.is_connected
+
+
+def test_a_killed_control_process_is_reported_and_the_watchdog_stops_the_robot(fake_ur, tmp_path):
+    robot = rtde_robot(fake_ur, tmp_path, control_process=True)
+    robot.connect()
+    try:
+        start = pose_of(robot.get_observation())
+        send_ramp(robot, start, [0.05, 0.0, 0.0], seconds=0.3)
+        pid = robot.control_process.pid
+        assert pid != os.getpid()
+        os.kill(pid, signal.SIGKILL)
+        wait_for(lambda: not robot.runner.running)
+        with pytest.raises(ControlLoopError, match=rf"its process \(pid {pid}\) died: killed by SIGKILL"):
+            robot.send_action(pose_action(start))
+        with pytest.raises(ControlLoopError, match="died"):
+            robot.get_observation()
+        assert fake_ur.program_running
+        fake_ur.advance(0.5)  # no command arrives any more: the controller's watchdog stops the robot
+        assert fake_ur.watchdog_tripped_at is not None and not fake_ur.program_running
+    finally:
+        robot.disconnect()  # joins the dead child; raises nothing
+    assert not robot.is_connected
+
+
+def connect_and_wait(fake_ur, tmp_path, control_pid) -> None:
+    """A LeRobot process (forked from the test's): connects a control_process robot, says its control
+    process's pid, then idles."""
+    robot = rtde_robot(fake_ur, tmp_path, control_process=True)
+    robot.connect()
+    robot.send_action(pose_action(pose_of(robot.get_observation())))
+    control_pid.value = robot.control_process.pid
+    threading.Event().wait()  # until killed
+
+
+@pytest.mark.filterwarnings("ignore:.*use of fork\\(\\) may lead to deadlocks:DeprecationWarning")
+def test_the_control_process_stops_the_robot_when_the_lerobot_process_dies(fake_ur, tmp_path):
+    fake_ur.serve()
+    context = multiprocessing.get_context("fork")
+    control_pid = context.Value("i", 0)
+    lerobot = context.Process(target=connect_and_wait, args=(fake_ur, tmp_path, control_pid))
+    lerobot.start()
+    try:
+        wait_for(lambda: control_pid.value != 0, timeout_s=20.0)
+        wait_for(lambda: len(fake_ur.twists) > 20)  # the control process commands the robot
+        os.kill(lerobot.pid, signal.SIGKILL)
+        wait_for(lambda: "disconnect" in fake_ur.names())  # its pipe closed: it closed the robot
+    finally:
+        lerobot.kill()
+        lerobot.join()
+        if control_pid.value and Path(f"/proc/{control_pid.value}").exists():
+            os.kill(control_pid.value, signal.SIGKILL)  # a failed test leaves no orphan behind
+    names = fake_ur.names()
+    assert names[-3:] == ["speedStop", "stopScript", "disconnect"]
+    assert not fake_ur.program_running
+    assert list((tmp_path / "meta" / "ff_telemetry").glob("run_*.npz"))  # the run's log was saved
