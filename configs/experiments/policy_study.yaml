@@ -28,7 +28,7 @@ policy:                  # --policy.<key>=<value>: a small state-based ACT (no i
   n_decoder_layers: 1
   use_vae: false         # the operator's demonstrations are one mode per state
   optimizer_lr: 1.0e-4   # ACT's 1e-5 is for 100k-step runs
-steps: 1200              # what the 60 min budget leaves on a shared 2-core CPU (docs/EXPERIMENTS.md)
+steps: 8000              # 15 epochs; the whole study takes 26 min on a quiet 2-core CPU (docs/EXPERIMENTS.md)
 batch_size: 16
 train_seed: 1000
 torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from lerobot_ff.contracts import read_provenance_file, write_provenance_file
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
 
 RECORD_SLACK_S = 0.5  # s of wall time record() gets beyond a demonstration's duration
@@ -227,5 +228,27 @@ def record_demonstrations(
     for number, part in enumerate(roots):
         telemetry_path(root, number).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(telemetry_path(part, 0), telemetry_path(root, number))
+    join_provenance(roots, root)
     shutil.rmtree(parts)
     return report
+
+
+def join_provenance(parts: Sequence[Path], root: Path) -> None:
+    """Write the joined dataset's provenance sidecar from its one-episode parts' (``aggregate_datasets``
+    does not carry it): the parts' common recording, its episodes renumbered as they were joined.
+    ValueError if the parts were recorded differently."""
+    provenances = [read_provenance_file(part) for part in parts]
+    if not provenances or any(p is None or "recording" not in p for p in provenances):
+        raise ValueError(f"every part of {root} must carry ur_ff's recording provenance")
+
+    def settings(provenance: dict) -> dict:
+        return {k: v for k, v in provenance["recording"].items() if k != "episodes"}
+
+    first = provenances[0]
+    differing = [
+        str(part) for part, p in zip(parts, provenances, strict=True) if settings(p) != settings(first)
+    ]
+    if differing or any(p.get("action_space") != first.get("action_space") for p in provenances):
+        raise ValueError(f"the parts of {root} were recorded with different settings: {differing}")
+    joined = {**first, "recording": {**settings(first), "episodes": list(range(len(parts)))}}
+    write_provenance_file(root, joined)

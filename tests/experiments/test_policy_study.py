@@ -183,6 +183,16 @@ def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(tmp
     assert len(info["features"]["observation.state"]["names"]) == 7
     assert info["total_episodes"] == 2
     assert len(list((datasets["position"] / "meta" / "ff_telemetry").glob("episode_*.npz"))) == 2
+    # the joined demonstrations keep how they were recorded (the policy guard and the checkpoints need it)
+    for name, mode, action_space in (
+        ("position", "position", "pose"),
+        ("finite_difference", "finite_difference", "pose"),
+        ("spline", "finite_difference", "bspline"),
+    ):
+        provenance = json.loads((datasets[name] / "meta" / "lerobot_ff.json").read_text())
+        assert provenance["action_space"] == action_space, (name, provenance)
+        assert provenance["recording"]["reference_mode"] == mode, (name, provenance)
+        assert provenance["recording"]["episodes"] == [0, 1], (name, provenance)
 
     second = run("second")
     assert second["run"]["datasets_from_cache"] and second["run"]["policies_trained"] == []

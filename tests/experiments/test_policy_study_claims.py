@@ -24,11 +24,13 @@ def rows() -> tuple[dict[str, dict], str]:
 
 
 # Measured by the full study of docs/EXPERIMENTS.md (50 demonstrations per dataset, ACT d=128 without
-# VAE, 1200 steps of batch 16 on the shared CPU, 50 trials per row): no row succeeded in any trial
-# (0/50 each), so there is no completion time to test. The policies are undertrained: 1200 steps
-# are 0.7 epochs of the 28k frames, L1 loss 0.2 (normalised); they rarely lift the cube.
+# VAE, 8000 steps of batch 16 = 15 epochs, L1 loss 0.083, 50 trials per row): the baseline succeeded
+# in 2 of 50 trials, every other row in none, so no Welch test can run. The feedforward policies hit
+# the fixture: the safety layer stopped 23 / 21 / 17 / 7 of the FD / spline / spline+acc / ablation
+# trials on the external-force limit (3000 steps: 0/50 everywhere, 0-7 stops per row).
 UNDERTRAINED = (
-    "measured: 0/50 successes in every row (1200 training steps on the shared CPU; docs/EXPERIMENTS.md)"
+    "measured: baseline 2/50 successes, every other row 0/50 (8000 training steps on the CPU; "
+    "docs/EXPERIMENTS.md)"
 )
 
 
