@@ -107,6 +107,15 @@ class ControlLoop:
         self.reference = reference
         self.controller = controller
         self.safety = safety
+        # speedL's one acceleration (m/s^2; rad/s^2 for the rotation): the larger of the linear and
+        # angular limits. ur_rtde's script calls URScript's speedl without aRot, so the robot ramps the
+        # rotation at the same number. The safety layer already limits the change of both parts of the
+        # command; the ramp only has to keep up with it. Given the linear limit (5), the rotation lagged
+        # commands changing at up to 15 rad/s^2 and the stiff rotational admittance turned that lag
+        # into a sustained oscillation at the angular speed limit.
+        self.speedl_acceleration = max(
+            safety.limits.max_linear_accel_mps2, safety.limits.max_angular_accel_radps2
+        )
         self.telemetry = telemetry
         self.conditioner = conditioner or WrenchConditioner(frame=driver.wrench_frame)
         self.gripper = gripper
@@ -126,18 +135,6 @@ class ControlLoop:
         self._pose = np.zeros(6)
         self._twist = np.zeros(6)
         self._result = TickResult()
-
-    @property
-    def speedl_acceleration(self) -> float:
-        """speedL's acceleration: the larger of the linear (m/s^2) and angular (rad/s^2) limits.
-
-        ur_rtde's speedL takes one acceleration, and its script calls URScript's ``speedl`` without
-        ``aRot``, so the robot ramps the rotation at the same number. The safety layer already limits
-        the change of both parts of the command; the ramp only has to keep up with it. With the linear
-        limit (5) the rotation lagged commands that changed at up to 15 rad/s^2, and the stiff rotational
-        admittance turned that lag into a sustained oscillation at the angular speed limit."""
-        limits = self.safety.limits
-        return max(limits.max_linear_accel_mps2, limits.max_angular_accel_radps2)
 
     # --- called by the owner (robot, env, experiment) -------------------------------------
 

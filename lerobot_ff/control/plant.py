@@ -72,7 +72,8 @@ class VelocityPlant:
         gain = 1.0 - math.exp(-2.0 * math.pi * self.bandwidth_hz * dt)
         np.subtract(self.twist_command, self.twist, out=self._accel)
         self._accel *= gain / dt
-        for start, cap in ((0, self.acceleration_limit), (3, self.acceleration_limit)):
+        cap = self.acceleration_limit
+        for start in (0, 3):
             norm = float(np.linalg.norm(self._accel[start : start + 3]))
             if norm > cap:
                 self._accel[start : start + 3] *= cap / norm

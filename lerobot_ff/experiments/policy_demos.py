@@ -26,6 +26,7 @@ from pathlib import Path
 
 from lerobot_ff.contracts import read_provenance_file, write_provenance_file
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
+from lerobot_ff.robots.ur_ff.recording import settings_of
 
 RECORD_SLACK_S = 0.5  # s of wall time record() gets beyond a demonstration's duration
 MAX_STRETCH = 2.0  # at most this many seconds of wall time per second of demonstration
@@ -240,15 +241,14 @@ def join_provenance(parts: Sequence[Path], root: Path) -> None:
     provenances = [read_provenance_file(part) for part in parts]
     if not provenances or any(p is None or "recording" not in p for p in provenances):
         raise ValueError(f"every part of {root} must carry ur_ff's recording provenance")
-
-    def settings(provenance: dict) -> dict:
-        return {k: v for k, v in provenance["recording"].items() if k != "episodes"}
-
     first = provenances[0]
+    settings = settings_of(first["recording"])
     differing = [
-        str(part) for part, p in zip(parts, provenances, strict=True) if settings(p) != settings(first)
+        str(part)
+        for part, p in zip(parts, provenances, strict=True)
+        if settings_of(p["recording"]) != settings or p.get("action_space") != first.get("action_space")
     ]
-    if differing or any(p.get("action_space") != first.get("action_space") for p in provenances):
+    if differing:
         raise ValueError(f"the parts of {root} were recorded with different settings: {differing}")
-    joined = {**first, "recording": {**settings(first), "episodes": list(range(len(parts)))}}
+    joined = {**first, "recording": {**settings, "episodes": list(range(len(parts)))}}
     write_provenance_file(root, joined)
