@@ -31,6 +31,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from lerobot_ff.contracts import TELEMETRY_DIR
 from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
 from lerobot_ff.experiments.report import report
@@ -132,7 +133,7 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
     log = output_dir / "record.log"
     print(f"      (LeRobot's and the video encoder's log: {log})")
     dataset = record_dataset(dataset_root, size, log)
-    telemetry = sorted((dataset_root / "meta" / "ff_telemetry").glob("episode_*.npz"))
+    telemetry = sorted((dataset_root / TELEMETRY_DIR).glob("episode_*.npz"))
     print(
         f"      {dataset.num_episodes} episodes, {dataset.num_frames} frames, {len(telemetry)} telemetry logs"
     )
@@ -146,7 +147,7 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
         **{name: Path(path) for name, path in files.items()},
         "record_log": log,
         "dataset": dataset_root,
-        "telemetry": dataset_root / "meta" / "ff_telemetry",
+        "telemetry": dataset_root / TELEMETRY_DIR,
         "dataset_bspline": converted_root,
     }
 
@@ -209,7 +210,7 @@ def record_config(root: Path, size: DemoSize):
             mass_translation=MASS_KG,
             sim_cameras={"front": size.camera_size},
             sim_seed=0,
-            telemetry_dir=str(root / "meta" / "ff_telemetry"),
+            telemetry_dir=str(root / TELEMETRY_DIR),
             id="demo",
         ),
         teleop=FfScriptedConfig(rate_hz=RATE_HZ, seed=0, id="demo"),

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from lerobot_ff.contracts import read_provenance_file, write_provenance_file
+from lerobot_ff.contracts import TELEMETRY_DIR, read_provenance_file, write_provenance_file
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
 from lerobot_ff.robots.ur_ff.recording import settings_of
 
@@ -120,7 +120,7 @@ def record_config(
             mass_translation=mass_kg,
             sim_seed=demonstration.seed,
             sim_environment_state=True,
-            telemetry_dir=str(root / "meta" / "ff_telemetry"),
+            telemetry_dir=str(root / TELEMETRY_DIR),
             id="policy_study",
         ),
         teleop=FfScriptedConfig(
