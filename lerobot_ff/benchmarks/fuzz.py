@@ -23,8 +23,11 @@ box, no fuzz, no audit); the ratio is the fuzz's actions/s over the plain lock-s
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import time
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,8 +44,10 @@ ACTION_FPS = (
     100.0  # 5 control ticks per accepted action: more actions per simulated second than a policy sends
 )
 WORKSPACE_MIN_M = (-0.35, 0.30, 0.15)
-WORKSPACE_MAX_M = (0.05, 0.65, 0.45)
-"""A box (m) around the simulated robot's home, above the table and clear of the fixture."""
+WORKSPACE_MAX_M = (0.05, 0.55, 0.40)
+"""A box (m) around the simulated robot's home, above the table and clear of the fixture, inside
+what the arm can follow: ``ur_ff``'s reach check passes for it with the tool as at home (its
+far high corner used to be (x_min, 0.65, 0.45), out of reach, where the arm left the box)."""
 MAX_TILT_RAD = 0.6
 OUTSIDE_M = 0.2  # how far beyond the box "outside" targets reach
 BOX_TOLERANCE_M = 5e-4  # how far outside the box the measured TCP may be (issue 11's bound)
@@ -190,6 +195,7 @@ def make_robot(mode: str):
             workspace_min_m=list(WORKSPACE_MIN_M),
             workspace_max_m=list(WORKSPACE_MAX_M),
             sim_cameras={},
+            workspace_reach_check="error",  # the box's guarantee needs an arm that follows
             telemetry_dir=None,
             id=f"fuzz_{mode}",
         )
@@ -377,7 +383,12 @@ def print_table(rows: list[dict]) -> None:
 def main(output: str, quick: bool = False) -> int:
     """Run the benchmark, print its table and write the JSON report to ``output``."""
     actions, baseline_actions = (200, 50) if quick else (100_000, 3_000)
-    rows = [fuzz_mode(mode, actions, baseline_actions) for mode in MODES]
+    workers = min(len(MODES), os.cpu_count() or 1)
+    if quick or workers == 1:
+        rows = [fuzz_mode(mode, actions, baseline_actions) for mode in MODES]
+    else:  # one process per mode, as many at once as there are CPUs (each is lock-step: same results)
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            rows = list(pool.map(fuzz_mode, MODES, [actions] * len(MODES), [baseline_actions] * len(MODES)))
     metrics = {
         "actions_per_mode": min(row["actions"] for row in rows),
         "total_breaches": sum(row["total_breaches"] for row in rows),
@@ -410,7 +421,10 @@ def main(output: str, quick: bool = False) -> int:
             "robot": "ur_ff, MuJoCo backend, lock-step",
             "baseline": "the same robot and mode stepping valid actions only (5 cm circle), no audit",
         },
-        "note": "shared machine: other processes compete for the CPUs, so the rates are pessimistic",
+        "note": (
+            "the modes run in parallel processes (one per CPU) and other processes may compete for "
+            "the CPUs, so the rates are pessimistic; the counts do not depend on it (lock-step, seeded)"
+        ),
         "machine": machine_info(),
         "modes": rows,
         "metrics": metrics,

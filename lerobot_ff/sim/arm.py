@@ -33,6 +33,56 @@ def rotvec_to_quat(rotvec: np.ndarray, out: np.ndarray) -> None:
         mujoco.mju_axisAngle2Quat(out, rotvec / angle, angle)
 
 
+def site_pose_error(
+    out: np.ndarray,
+    position: np.ndarray,
+    quat: np.ndarray,
+    data: mujoco.MjData,
+    site: int,
+    scratch: np.ndarray,
+) -> None:
+    """``out`` (6,) = target minus site pose: position (m) and the rotation vector of R_d R^T (rad),
+    for the target ``position`` (3,) and unit quaternion ``quat`` (4,); ``scratch`` (2, 4) buffers."""
+    mujoco.mju_sub3(out[:3], position, data.site_xpos[site])
+    mujoco.mju_mat2Quat(scratch[0], data.site_xmat[site])
+    mujoco.mju_negQuat(scratch[1], scratch[0])
+    mujoco.mju_mulQuat(scratch[0], quat, scratch[1])
+    mujoco.mju_quat2Vel(out[3:], scratch[0], 1.0)
+
+
+IK_ITERATIONS = 200
+IK_TOLERANCE_M = 1e-4  # m: a pose counts as reached within this much (and IK_TOLERANCE_RAD)
+IK_TOLERANCE_RAD = 1e-3
+
+
+def inverse_kinematics(
+    model: mujoco.MjModel, scratch: mujoco.MjData, tcp_site: int, pose: np.ndarray, q_near: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The arm's joint positions (6,) rad that put the TCP site at ``pose`` (6,) (m, rotation vector
+    rad), found by damped least squares from ``q_near`` within the joint ranges, with the TCP
+    Jacobian there ((6, 6), rows [v; w]); None where it does not converge (out of reach).
+    Works on ``scratch`` (an MjData of ``model`` that nothing else uses), never on the simulation's."""
+    target_quat, quats = np.zeros(4), np.zeros((2, 4))
+    rotvec_to_quat(np.asarray(pose[3:], dtype=float), target_quat)
+    jac_position, jac_rotation = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    jacobian, error = np.zeros((6, 6)), np.zeros(6)
+    limited = model.jnt_limited[:6].astype(bool)
+    low, high = model.jnt_range[:6, 0], model.jnt_range[:6, 1]
+    scratch.qpos[:6] = q_near
+    for _ in range(IK_ITERATIONS):
+        mujoco.mj_kinematics(model, scratch)
+        mujoco.mj_comPos(model, scratch)
+        site_pose_error(error, pose[:3], target_quat, scratch, tcp_site, quats)
+        mujoco.mj_jacSite(model, scratch, jac_position, jac_rotation, tcp_site)
+        jacobian[:3], jacobian[3:] = jac_position[:, :6], jac_rotation[:, :6]
+        if np.linalg.norm(error[:3]) < IK_TOLERANCE_M and np.linalg.norm(error[3:]) < IK_TOLERANCE_RAD:
+            return scratch.qpos[:6].copy(), jacobian.copy()
+        step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + IK_DAMPING**2 * np.eye(6), error)
+        q = scratch.qpos[:6] + step
+        scratch.qpos[:6] = np.where(limited, np.clip(q, low, high), q)
+    return None
+
+
 class ArmServo:
     """speedL / servoL on the model's arm through differential IK at the TCP site ``tcp_site``."""
 
@@ -63,7 +113,7 @@ class ArmServo:
         self._pose_quat = np.zeros(4)  # servoL target orientation
         self._pose_time_constant = 0.1  # s, servoL: lookahead_time + 1 / gain
         self._tcp_quat = np.zeros(4)
-        self._tcp_quat_inverse = np.zeros(4)
+        self._quats = np.zeros((2, 4))  # site_pose_error's buffers
         self._tcp_rotvec = np.zeros(3)
         self._site_velocity = np.zeros(6)  # [w; v] as mj_objectVelocity returns it
 
@@ -160,8 +210,6 @@ class ArmServo:
 
     def _pose_error(self) -> None:
         """``twist`` = servo target minus TCP: position (m) and rotation vector of R_d R^T (rad)."""
-        mujoco.mju_sub3(self.twist[:3], self._pose_position, self.data.site_xpos[self.tcp_site])
-        mujoco.mju_mat2Quat(self._tcp_quat, self.data.site_xmat[self.tcp_site])
-        mujoco.mju_negQuat(self._tcp_quat_inverse, self._tcp_quat)
-        mujoco.mju_mulQuat(self._tcp_quat, self._pose_quat, self._tcp_quat_inverse)
-        mujoco.mju_quat2Vel(self.twist[3:], self._tcp_quat, 1.0)
+        site_pose_error(
+            self.twist, self._pose_position, self._pose_quat, self.data, self.tcp_site, self._quats
+        )

@@ -32,7 +32,7 @@ import numpy as np
 from lerobot_ff.control.driver import DriverError, RobotState
 from lerobot_ff.control.loop import wait_until
 from lerobot_ff.sim import scene
-from lerobot_ff.sim.arm import ArmServo, rotvec_to_quat
+from lerobot_ff.sim.arm import JOINT_SPEED_LIMIT, ArmServo, inverse_kinematics, rotvec_to_quat
 from lerobot_ff.sim.cameras import SceneCameras
 from lerobot_ff.sim.headless import mujoco
 from lerobot_ff.sim.task import CubeInHoleTask
@@ -102,6 +102,8 @@ class MujocoDriver:
     """
 
     wrench_frame = "base"
+    joint_speed_limit_radps = JOINT_SPEED_LIMIT  # the arm's joints (UR5e), for the reach check
+    same_kinematics_every_instance = True  # one model: the reach check is made once per process
 
     def __init__(
         self,
@@ -136,6 +138,7 @@ class MujocoDriver:
         self.payload = (0.0, np.zeros(3))  # kg, m: stored only (the model's tool is compensated exactly)
         self._connected = False
         self._wall_due: float | None = None  # perf_counter s at which the current period ends (real time)
+        self._ik_scratch: mujoco.MjData | None = None  # solve_pose's own data
         self.period_hooks: list[Callable[[float], None]] = []  # called with the time after every period
         self.reset_scene(None)
 
@@ -217,6 +220,16 @@ class MujocoDriver:
             self.model.site_pos[self._tcp_site] = offset[:3]
             rotvec_to_quat(offset[3:], self.model.site_quat[self._tcp_site])
             mujoco.mj_forward(self.model, self.data)
+
+    def solve_pose(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Inverse kinematics (:data:`lerobot_ff.control.reach.Solver`): joint positions (6,) rad
+        nearest the current ones that put the TCP at ``pose`` (6,) (m, rad), and the TCP Jacobian
+        there; None where the arm cannot reach it. The simulation's state is left untouched."""
+        pose = _check_vector("pose", pose, 6)
+        with self.lock:
+            if self._ik_scratch is None:
+                self._ik_scratch = mujoco.MjData(self.model)
+            return inverse_kinematics(self.model, self._ik_scratch, self._tcp_site, pose, self.data.qpos[:6])
 
     def init_period(self) -> float:
         """Start of a control period: s, simulated time.

@@ -56,6 +56,7 @@ class FakeUR:
         self.owner_pid = os.getpid()  # the process this controller lives in
         self.address: str | None = None  # its socket, once it serves forked processes
         self._listener: Listener | None = None
+        self.reach_m: float | None = None  # poses farther than this from the base have no IK solution
         ROBOTS[hostname] = self
 
     def serve(self) -> None:
@@ -107,6 +108,10 @@ class FakeUR:
                 raise RuntimeError("RTDE control: not connected to the robot")
             self.last_input_time = self.controller_time  # every RTDE input feeds the watchdog
             return name not in self.refuse and self.safety_mode in (1, 2) and self.program_running
+
+    def reachable(self, pose) -> bool:
+        """The fake controller's inverse kinematics: a solution within ``reach_m`` of the base."""
+        return self.reach_m is None or float(np.linalg.norm(pose[:3])) <= self.reach_m
 
     def advance(self, duration_s: float) -> None:
         """The controller runs ``duration_s`` s (whole periods, at least one) with no new input."""
@@ -306,6 +311,28 @@ class RTDEControlInterface:
         ok = self._robot.record("setTcp", list(arg0))
         self._robot.tcp = list(arg0)
         return ok
+
+    def getInverseKinematicsHasSolution(
+        self,
+        x: list[float],
+        qnear: list[float] = [],  # noqa: B006 - ur_rtde's signature
+        max_position_error: float = 1e-10,
+        max_orientation_error: float = 1e-10,
+    ) -> bool:
+        self._robot.record("getInverseKinematicsHasSolution", list(x))
+        return self._robot.reachable(x)
+
+    def getInverseKinematics(
+        self,
+        x: list[float],
+        qnear: list[float] = [],  # noqa: B006 - ur_rtde's signature
+        max_position_error: float = 1e-10,
+        max_orientation_error: float = 1e-10,
+    ) -> list[float]:
+        self._robot.record("getInverseKinematics", list(x))
+        if not self._robot.reachable(x):
+            raise RuntimeError("get_inverse_kin(): no solution")  # the script error a real UR raises
+        return list(qnear) if qnear else [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
 
     def initPeriod(self) -> datetime.timedelta:
         return datetime.timedelta(seconds=time.perf_counter())

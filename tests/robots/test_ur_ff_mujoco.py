@@ -1,5 +1,6 @@
 """The ``ur_ff`` robot on the MuJoCo backend, lock-step: each send_action advances one action period."""
 
+import logging
 import time
 
 import numpy as np
@@ -9,6 +10,7 @@ from scipy.spatial.transform import Rotation
 from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.control.safety import Limit
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+from lerobot_ff.robots.ur_ff.reach_check import WorkspaceReachError
 from lerobot_ff.sim.driver import MAX_LAG_S
 from lerobot_ff.trajectory.so3 import rotvec_difference
 from tests.helpers.robots import pose_action, pose_of, sim_robot
@@ -295,3 +297,33 @@ def test_an_orientation_step_settles_without_a_rotational_oscillation(mode):
         assert rotation_angle(pose_of(robot.get_observation())[3:], target[3:]) < 2e-3
     finally:
         robot.disconnect()
+
+
+OLD_FUZZ_BOX = {"workspace_min_m": [-0.35, 0.30, 0.15], "workspace_max_m": [0.05, 0.65, 0.45]}
+"""m: the fuzz box before issue 11.2's fix; the arm cannot reach its far high corner and left it."""
+
+
+def test_a_box_the_arm_cannot_follow_is_refused_at_connect():
+    robot = sim_robot(workspace_reach_check="error", **OLD_FUZZ_BOX)
+    with pytest.raises(
+        WorkspaceReachError, match=r"1 of 27 points out of reach \(\(-0\.350, 0\.650, 0\.450\) m\)"
+    ):
+        robot.connect()
+    assert not robot.is_connected
+    inside = sim_robot(
+        workspace_reach_check="error", workspace_min_m=[-0.35, 0.30, 0.15], workspace_max_m=[0.05, 0.55, 0.40]
+    )
+    inside.connect()  # the fuzz box now: reachable, and followable at 0.5 m/s
+    inside.disconnect()
+
+
+def test_a_box_the_arm_cannot_follow_is_warned_about_once(caplog):
+    box = {"workspace_min_m": [-0.36, 0.30, 0.15], "workspace_max_m": [0.05, 0.66, 0.45]}  # this test's own
+    with caplog.at_level(logging.WARNING, logger="lerobot_ff.robots.ur_ff.reach_check"):
+        for _ in range(2):
+            robot = sim_robot(**box)  # workspace_reach_check="warn" is the default
+            robot.connect()
+            robot.disconnect()
+    warnings = [r.getMessage() for r in caplog.records if r.name == "lerobot_ff.robots.ur_ff.reach_check"]
+    assert len(warnings) == 1, warnings
+    assert "out of reach" in warnings[0] and "speed limit" in warnings[0] and "joint 2" in warnings[0]

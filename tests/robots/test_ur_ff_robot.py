@@ -26,6 +26,7 @@ from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, VELOCITY_KEYS, telemetr
 from lerobot_ff.control import ControlLoopError, DriverError, Limit
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+from lerobot_ff.robots.ur_ff.reach_check import WorkspaceReachError
 from tests.helpers.robots import pose_action, pose_of, rtde_robot, send_ramp, wait_for
 from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
 
@@ -456,6 +457,24 @@ def connected(fake_ur, tmp_path):
     )
     robot.connect()
     yield robot, fake_ur
+    robot.disconnect()
+
+
+def test_a_box_beyond_the_controllers_inverse_kinematics_is_refused(fake_ur, tmp_path, control_process):
+    fake_ur.reach_m = 1.0  # the fake controller's IK: poses farther than 1 m from the base have none
+    robot = rtde_robot(fake_ur, tmp_path, workspace_reach_check="error", control_process=control_process)
+    with pytest.raises(
+        WorkspaceReachError, match=r"of 27 points out of reach \(\(-0\.900, -0\.900, 0\.000\) m"
+    ):
+        robot.connect()
+    assert not robot.is_connected
+    assert "speedL" not in fake_ur.names() and "speedStop" in fake_ur.names()  # never moved
+    asked = [args[0] for name, args in fake_ur.calls if name == "getInverseKinematicsHasSolution"]
+    assert len(asked) == 27 and all(np.allclose(pose[3:], fake_ur.plant.pose[3:]) for pose in asked)
+    fake_ur.reach_m = None
+    fake_ur.program_running = True  # a new RTDEControlInterface uploads the control script again
+    robot = rtde_robot(fake_ur, tmp_path, workspace_reach_check="error", control_process=control_process)
+    robot.connect()  # all reachable: connects
     robot.disconnect()
 
 

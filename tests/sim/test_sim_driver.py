@@ -12,6 +12,7 @@ pytest.importorskip("mujoco")
 from lerobot_ff.control.driver import Driver, DriverError, Gripper  # noqa: E402
 from lerobot_ff.sim import scene  # noqa: E402
 from lerobot_ff.sim.driver import MujocoDriver  # noqa: E402
+from lerobot_ff.sim.headless import mujoco  # noqa: E402
 from tests.helpers.sim import advance  # noqa: E402
 
 
@@ -270,3 +271,19 @@ def test_real_time_catches_up_a_late_period(monkeypatch):
     assert stalled
     assert clock.now - start == pytest.approx(periods * d.period_s)  # not 0.2 s + 20 ms: caught up
     assert d.now() == pytest.approx(periods * d.period_s)
+
+
+def test_inverse_kinematics_reaches_a_pose_and_leaves_the_simulation_alone(driver):
+    home = driver.read_state()
+    q_home, jacobian = driver.solve_pose(home.tcp_pose)
+    np.testing.assert_allclose(q_home, scene.HOME_JOINT_POSITIONS, atol=1e-3)
+    assert jacobian.shape == (6, 6) and np.linalg.matrix_rank(jacobian) == 6
+    target = home.tcp_pose + [0.10, -0.05, -0.08, 0.0, 0.0, 0.0]
+    q, _ = driver.solve_pose(target)
+    check = mujoco.MjData(driver.model)
+    check.qpos[:6] = q
+    mujoco.mj_kinematics(driver.model, check)
+    np.testing.assert_allclose(check.site_xpos[driver.model.site("tcp").id], target[:3], atol=2e-4)
+    np.testing.assert_allclose(driver.data.qpos[:6], home.joint_positions)  # untouched
+    np.testing.assert_allclose(driver.read_state().tcp_pose, home.tcp_pose)
+    assert driver.solve_pose(np.concatenate([[0.0, 1.2, 0.3], home.tcp_pose[3:]])) is None  # beyond 0.85 m

@@ -16,6 +16,7 @@ from lerobot_ff.trajectory.reference import INTERPOLATIONS, MODES
 
 BACKENDS = ("rtde", "mujoco")
 GRIPPERS = ("none", "robotiq")
+REACH_CHECKS = ("warn", "error", "off")
 CELL_WORKSPACE_MIN_M = (-0.9, -0.9, 0.0)  # the cell's box (m), tighter than SafetyLimits' default
 CELL_WORKSPACE_MAX_M = (0.9, 0.9, 1.0)
 
@@ -124,6 +125,12 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     gripper: str = "none"  # "none" or "robotiq" (rtde backend; the sim has its own gripper)
     gripper_port: int = 63352
 
+    # At connect, sample the workspace box (3 points per axis, the tool as it is then) for points the
+    # arm cannot reach, or (simulation) where translating at max_linear_speed_mps needs a joint beyond
+    # its speed limit: there the arm cannot follow the commands and may leave the box. "warn" logs
+    # them (once per process and box), "error" refuses to connect, "off" skips the check.
+    workspace_reach_check: str = "warn"
+
     # Observations
     cameras: dict[str, CameraConfig] = field(default_factory=dict)  # hardware cameras (rtde backend)
     sim_cameras: dict[str, tuple[int, int]] = field(
@@ -153,6 +160,7 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
             ("interpolation", self.interpolation, INTERPOLATIONS),
             ("command_interface", self.command_interface, COMMAND_INTERFACES),
             ("gripper", self.gripper, GRIPPERS),
+            ("workspace_reach_check", self.workspace_reach_check, REACH_CHECKS),
         ):
             if value not in valid:
                 raise ValueError(f"{name} must be one of {', '.join(valid)}; got {value!r}")

@@ -80,6 +80,7 @@ from .control_process import EpisodesClient, start_control_process
 from .drivers.rtde import RtdeDriver
 from .episodes import EpisodeTelemetry, idle_log
 from .policy_guard import PolicyGuard
+from .reach_check import check_workspace_reach
 from .recording import recording_settings
 from .robotiq import RobotiqGripper
 
@@ -201,6 +202,8 @@ class UrFf(Robot):
         self.driver.connect()
         try:
             self.configure()
+            tool_rotvec = self.driver.read_state().tcp_pose[3:]  # rad, before any command moves it
+            check_workspace_reach(self.driver, self.limits, tool_rotvec, self.config.workspace_reach_check)
             self.gripper = self._make_gripper()
             if self.gripper is not None:
                 self.gripper.connect()

@@ -188,6 +188,23 @@ class RtdeDriver:
         except RuntimeError as exc:
             raise DriverError(f"reading the state of the UR at {self.robot_ip} failed: {exc}") from exc
 
+    # --- kinematics ------------------------------------------------------------------------
+
+    joint_speed_limit_radps = None  # the controller limits its joints' speeds itself (no Jacobian here)
+
+    def solve_pose(self, pose: np.ndarray) -> tuple[np.ndarray, None] | None:
+        """The controller's inverse kinematics nearest the current joints
+        (getInverseKinematicsHasSolution, getInverseKinematics): (joint positions (6,) rad, None: RTDE
+        gives no Jacobian), or None where ``pose`` (6,) (m, rad) has no solution."""
+        control, receive = self._interfaces()
+        target, q_near = [float(v) for v in pose], list(receive.getActualQ())
+        try:
+            if not control.getInverseKinematicsHasSolution(target, q_near):
+                return None
+            return np.array(control.getInverseKinematics(target, q_near)), None
+        except RuntimeError as exc:
+            raise DriverError(f"inverse kinematics on the UR at {self.robot_ip} failed: {exc}") from exc
+
     # --- commands --------------------------------------------------------------------------
 
     def command_twist(self, twist: np.ndarray, acceleration: float, dt: float) -> None:
