@@ -28,6 +28,8 @@ policy:                  # --policy.<key>=<value>: a small state-based ACT (no i
   n_decoder_layers: 1
   use_vae: false         # the operator's demonstrations are one mode per state
   optimizer_lr: 1.0e-4   # ACT's 1e-5 is for 100k-step runs
+train: {}                # other lerobot-train options (--<key>=<value>, nested keys dotted), e.g. an optimizer
+                         # and LR schedule instead of the policy's preset (docs/EXPERIMENTS.md, diagnosis)
 steps: 8000              # 15 epochs; the whole study takes 26 min on a quiet 2-core CPU (docs/EXPERIMENTS.md)
 batch_size: 16
 train_seed: 1000

@@ -120,7 +120,8 @@ STUDY_EPISODE_KEYS = (
 @dataclass
 class PolicyStudyConfig:
     """The whole study. Units: Hz, N/m, kg, s. ``policy`` holds ``--policy.<key>=<value>``
-    overrides of lerobot-train for ``policy_type`` (any LeRobot policy type)."""
+    overrides of lerobot-train for ``policy_type`` (any LeRobot policy type), ``train`` its other
+    ``--<key>=<value>`` options (an optimizer and LR schedule instead of the policy's preset, say)."""
 
     name: str = EXPERIMENT
     # demonstrations
@@ -136,6 +137,7 @@ class PolicyStudyConfig:
     # training (lerobot-train)
     policy_type: str = "act"
     policy: dict = field(default_factory=dict)
+    train: dict = field(default_factory=dict)
     steps: int = 3000
     batch_size: int = 32
     train_seed: int = 1000
@@ -164,7 +166,12 @@ class PolicyStudyConfig:
             raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
         self.stiffness_n_per_m, self.mass_kg = float(self.stiffness_n_per_m), float(self.mass_kg)
-        self.policy = dict(self.policy)
+        self.policy, self.train = dict(self.policy), dict(self.train)
+        owned = {"steps", "batch_size", "seed", "output_dir", "dataset.root", "dataset.repo_id", "job_name"}
+        if owned & set(flat_options(self.train)):
+            raise ValueError(
+                f"train must not set {sorted(owned & set(flat_options(self.train)))}: the study sets them"
+            )
 
     def demo_settings(self) -> dict:
         keys = ("demonstrations", "demo_first_seed", "demo_candidates", "tail_s", "max_demo_s")
@@ -173,11 +180,14 @@ class PolicyStudyConfig:
 
     def train_settings(self, dataset: str) -> dict:
         keys = ("policy_type", "policy", "steps", "batch_size", "train_seed")
-        return {
+        settings = {
             "demos": self.demo_settings(),
             "dataset": dataset,
             **{key: getattr(self, key) for key in keys},
         }
+        if self.train:  # absent when empty: checkpoints trained before the option keep their key
+            settings["train"] = self.train
+        return settings
 
     def settings(self) -> dict:
         """What defines the results: everything but where they go, the parallelism and the bars."""
@@ -303,7 +313,19 @@ def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_di
         "--wandb.enable=false",
     ]
     command += [f"--policy.{key}={_cli(value)}" for key, value in sorted(config.policy.items())]
+    command += [f"--{key}={_cli(value)}" for key, value in sorted(flat_options(config.train).items())]
     return command
+
+
+def flat_options(options: dict, prefix: str = "") -> dict:
+    """Nested options ``{"optimizer": {"lr": 1e-4}}`` as lerobot-train's dotted ``{"optimizer.lr": 1e-4}``."""
+    flat = {}
+    for key, value in options.items():
+        if isinstance(value, dict):
+            flat.update(flat_options(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
 
 
 def _cli(value) -> str:

@@ -127,6 +127,24 @@ def test_training_is_stock_lerobot_train_with_the_configs_policy_overrides(tmp_p
         assert arg in command
 
 
+def test_train_options_reach_lerobot_train_flattened_and_key_the_checkpoint(tmp_path):
+    schedule = {"type": "cosine_decay_with_warmup", "peak_lr": 3e-4, "decay_lr": 3e-6}
+    config = PolicyStudyConfig(train={"use_policy_training_preset": False, "scheduler": schedule})
+    command = train_command(config, "position", tmp_path / "data", tmp_path / "run")
+    for arg in (
+        "--use_policy_training_preset=false",
+        "--scheduler.type=cosine_decay_with_warmup",
+        "--scheduler.peak_lr=0.0003",
+    ):
+        assert arg in command
+    assert stage_key(config.train_settings("position")) != stage_key(
+        PolicyStudyConfig().train_settings("position")
+    )
+    assert "train" not in PolicyStudyConfig().train_settings("position")  # earlier checkpoints keep their key
+    with pytest.raises(ValueError, match="train must not set"):
+        PolicyStudyConfig(train={"steps": 5})
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

@@ -27,10 +27,13 @@ def rows() -> tuple[dict[str, dict], str]:
 # VAE, 8000 steps of batch 16 = 15 epochs, L1 loss 0.083, 50 trials per row): the baseline succeeded
 # in 2 of 50 trials, every other row in none, so no Welch test can run. The feedforward policies hit
 # the fixture: the safety layer stopped 23 / 21 / 17 / 7 of the FD / spline / spline+acc / ablation
-# trials on the external-force limit (3000 steps: 0/50 everywhere, 0-7 stops per row).
+# trials on the external-force limit (3000 steps: 0/50 everywhere, 0-7 stops per row). Longer
+# training, other learning rates and schedules, a wider model and re-planning every frame gave the
+# baseline policy 0-4 of 50: it holds the cube several mm off the hole's axis, where the hole leaves
+# 0.5 mm a side (docs/EXPERIMENTS.md, "Why the policies fail").
 UNDERTRAINED = (
-    "measured: baseline 2/50 successes, every other row 0/50 (8000 training steps on the CPU; "
-    "docs/EXPERIMENTS.md)"
+    "measured: baseline 2/50 successes, every other row 0/50 (8000 training steps on the CPU); the "
+    "policies place the cube several mm off the axis of a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
 )
 
 
