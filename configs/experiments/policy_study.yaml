@@ -27,10 +27,11 @@ policy:                  # --policy.<key>=<value>: a small state-based ACT (no i
   n_encoder_layers: 2
   n_decoder_layers: 1
   use_vae: false         # the operator's demonstrations are one mode per state
-  optimizer_lr: 1.0e-4   # ACT's 1e-5 is for 100k-step runs
-train: {}                # other lerobot-train options (--<key>=<value>, nested keys dotted), e.g. an optimizer
-                         # and LR schedule instead of the policy's preset (docs/EXPERIMENTS.md, diagnosis)
-steps: 8000              # 15 epochs; the whole study takes 26 min on a quiet 2-core CPU (docs/EXPERIMENTS.md)
+train:                   # other lerobot-train options (--<key>=<value>, nested keys dotted): instead of ACT's
+  use_policy_training_preset: false  # constant-lr preset, AdamW with warm-up and cosine decay (4x the successes:
+  optimizer: {type: adamw, lr: 3.0e-4, weight_decay: 1.0e-4}  # docs/EXPERIMENTS.md, "Why the policies fail")
+  scheduler: {type: cosine_decay_with_warmup, num_warmup_steps: 300, num_decay_steps: 8000, peak_lr: 3.0e-4, decay_lr: 3.0e-6}
+steps: 8000              # 15 epochs; the whole study takes 30 min from an empty cache on a quiet 2-core CPU
 batch_size: 16
 train_seed: 1000
 torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU

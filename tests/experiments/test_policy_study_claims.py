@@ -24,21 +24,20 @@ def rows() -> tuple[dict[str, dict], str]:
 
 
 # Measured by the full study of docs/EXPERIMENTS.md (50 demonstrations per dataset, ACT d=128 without
-# VAE, 8000 steps of batch 16 = 15 epochs, L1 loss 0.083, 50 trials per row): the baseline succeeded
-# in 2 of 50 trials, every other row in none, so no Welch test can run. The feedforward policies hit
-# the fixture: the safety layer stopped 23 / 21 / 17 / 7 of the FD / spline / spline+acc / ablation
-# trials on the external-force limit (3000 steps: 0/50 everywhere, 0-7 stops per row). Longer
-# training, other learning rates and schedules, a wider model and re-planning every frame gave the
-# baseline policy 0-4 of 50: it holds the cube several mm off the hole's axis, where the hole leaves
-# 0.5 mm a side (docs/EXPERIMENTS.md, "Why the policies fail").
+# VAE, 8000 steps of batch 16 with AdamW 3e-4 and cosine decay, 50 trials per row): 4 / 4 / 3 / 4 / 0
+# successes of 50 (baseline / FD / spline / spline+acc / ablation). The policies hold the cube
+# several mm off the axis of a hole with 0.5 mm a side (docs/EXPERIMENTS.md, "Why the policies
+# fail"); longer training, other learning rates, a wider model and re-planning every frame did not
+# change that. With the earlier constant-lr preset: baseline 2/50, every other row 0/50.
 UNDERTRAINED = (
-    "measured: baseline 2/50 successes, every other row 0/50 (8000 training steps on the CPU); the "
-    "policies place the cube several mm off the axis of a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
+    "measured: 4 / 4 / 3 / 4 / 0 successes of 50 (baseline / FD / spline / spline+acc / ablation); "
+    "the policies place the cube several mm off the axis of a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
 )
 
 
-@pytest.mark.xfail(strict=True, reason=UNDERTRAINED)
 def test_the_finite_difference_policy_is_faster_than_the_baseline(rows):
+    """Holds in the committed run (6.95 vs 8.27 s, t -3.79, p 0.008), on 4 successes per row: a run
+    with the same settings on the earlier recordings had FD succeed once (docs/EXPERIMENTS.md)."""
     by_row, table = rows
     p = by_row["finite_difference"]["welch_p_vs_baseline"]
     assert p is not None and p < 0.05, table
