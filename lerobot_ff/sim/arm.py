@@ -50,6 +50,19 @@ def site_pose_error(
     mujoco.mju_quat2Vel(out[3:], scratch[0], 1.0)
 
 
+def arm_jacobian(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    site: int,
+    buffers: tuple[np.ndarray, np.ndarray],
+    out: np.ndarray,
+) -> None:
+    """``out`` (6, 6) = the site's Jacobian over the arm's six joints, rows [v; w];
+    ``buffers`` the (3, nv) position and rotation Jacobians mj_jacSite fills."""
+    mujoco.mj_jacSite(model, data, buffers[0], buffers[1], site)
+    out[:3], out[3:] = buffers[0][:, :6], buffers[1][:, :6]
+
+
 IK_ITERATIONS = 200
 IK_TOLERANCE_M = 1e-4  # m: a pose counts as reached within this much (and IK_TOLERANCE_RAD)
 IK_TOLERANCE_RAD = 1e-3
@@ -64,7 +77,7 @@ def inverse_kinematics(
     Works on ``scratch`` (an MjData of ``model`` that nothing else uses), never on the simulation's."""
     target_quat, quats = np.zeros(4), np.zeros((2, 4))
     rotvec_to_quat(np.asarray(pose[3:], dtype=float), target_quat)
-    jac_position, jac_rotation = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    site_jacobians = (np.zeros((3, model.nv)), np.zeros((3, model.nv)))
     jacobian, error = np.zeros((6, 6)), np.zeros(6)
     limited = model.jnt_limited[:6].astype(bool)
     low, high = model.jnt_range[:6, 0], model.jnt_range[:6, 1]
@@ -73,8 +86,7 @@ def inverse_kinematics(
         mujoco.mj_kinematics(model, scratch)
         mujoco.mj_comPos(model, scratch)
         site_pose_error(error, pose[:3], target_quat, scratch, tcp_site, quats)
-        mujoco.mj_jacSite(model, scratch, jac_position, jac_rotation, tcp_site)
-        jacobian[:3], jacobian[3:] = jac_position[:, :6], jac_rotation[:, :6]
+        arm_jacobian(model, scratch, tcp_site, site_jacobians, jacobian)
         if np.linalg.norm(error[:3]) < IK_TOLERANCE_M and np.linalg.norm(error[3:]) < IK_TOLERANCE_RAD:
             return scratch.qpos[:6].copy(), jacobian.copy()
         step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + IK_DAMPING**2 * np.eye(6), error)
@@ -96,8 +108,7 @@ class ArmServo:
         # s: the servos' damping over stiffness, turning joint rates into a position lead
         self._kv_over_kp = -model.actuator_biasprm[:6, 2] / model.actuator_gainprm[:6, 0]
         # Buffers: nothing is allocated per substep.
-        self._jac_position = np.zeros((3, model.nv))
-        self._jac_rotation = np.zeros((3, model.nv))
+        self._site_jacobians = (np.zeros((3, model.nv)), np.zeros((3, model.nv)))  # arm_jacobian's
         self._jacobian = np.zeros((6, 6))  # TCP Jacobian of the arm's joints
         self._jjt = np.zeros((6, 6))  # J J^T + damping^2 I, then its Cholesky factor
         self._jjt_diagonal = self._jjt.reshape(-1)[::7]  # view of the diagonal
@@ -177,9 +188,7 @@ class ArmServo:
             self.twist *= 1.0 / self._pose_time_constant
         else:
             self._ramp_twist(h)
-        mujoco.mj_jacSite(self.model, self.data, self._jac_position, self._jac_rotation, self.tcp_site)
-        self._jacobian[:3] = self._jac_position[:, :6]
-        self._jacobian[3:] = self._jac_rotation[:, :6]
+        arm_jacobian(self.model, self.data, self.tcp_site, self._site_jacobians, self._jacobian)
         mujoco.mju_mulMatMatT(self._jjt, self._jacobian, self._jacobian)
         self._jjt_diagonal += IK_DAMPING**2
         mujoco.mju_cholFactor(self._jjt, 0.0)
