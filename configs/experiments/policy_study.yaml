@@ -28,7 +28,7 @@ policy:                  # --policy.<key>=<value>: a small state-based ACT (no i
   n_decoder_layers: 1
   use_vae: false         # the operator's demonstrations are one mode per state
 train:                   # other lerobot-train options (--<key>=<value>, nested keys dotted): instead of ACT's
-  use_policy_training_preset: false  # constant-lr preset, AdamW with warm-up and cosine decay (4x the successes:
+  use_policy_training_preset: false  # constant-lr preset, AdamW with warm-up and cosine decay (more successes:
   optimizer: {type: adamw, lr: 3.0e-4, weight_decay: 1.0e-4}  # docs/EXPERIMENTS.md, "Why the policies fail")
   scheduler: {type: cosine_decay_with_warmup, num_warmup_steps: 300, num_decay_steps: 8000, peak_lr: 3.0e-4, decay_lr: 3.0e-6}
 steps: 8000              # 15 epochs; the whole study takes 30 min from an empty cache on a quiet 2-core CPU

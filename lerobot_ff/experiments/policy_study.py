@@ -168,10 +168,9 @@ class PolicyStudyConfig:
         self.stiffness_n_per_m, self.mass_kg = float(self.stiffness_n_per_m), float(self.mass_kg)
         self.policy, self.train = dict(self.policy), dict(self.train)
         owned = {"steps", "batch_size", "seed", "output_dir", "dataset.root", "dataset.repo_id", "job_name"}
-        if owned & set(flat_options(self.train)):
-            raise ValueError(
-                f"train must not set {sorted(owned & set(flat_options(self.train)))}: the study sets them"
-            )
+        clash = owned & set(flat_options(self.train))
+        if clash:
+            raise ValueError(f"train must not set {sorted(clash)}: the study sets them")
 
     def demo_settings(self) -> dict:
         keys = ("demonstrations", "demo_first_seed", "demo_candidates", "tail_s", "max_demo_s")
@@ -312,8 +311,8 @@ def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_di
         "--num_workers=0",
         "--wandb.enable=false",
     ]
-    command += [f"--policy.{key}={_cli(value)}" for key, value in sorted(config.policy.items())]
-    command += [f"--{key}={_cli(value)}" for key, value in sorted(flat_options(config.train).items())]
+    for options in (flat_options(config.policy, "policy."), flat_options(config.train)):
+        command += [f"--{key}={_cli(value)}" for key, value in sorted(options.items())]
     return command
 
 
