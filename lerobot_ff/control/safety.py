@@ -33,6 +33,10 @@ class Limit(enum.IntFlag):
     REFERENCE = 256  # the reference could not be sampled (e.g. spline points outran the clock): rest
 
 
+RETURN_TIME_S = 0.02  # s: a TCP beyond a wall is commanded back at (its excess / this) m/s ...
+RETURN_SPEED_MPS = 0.005  # m/s: ... but never faster (a robot pushed far out comes back slowly)
+
+
 class SafetyStop(RuntimeError):
     """A limit that ends control (force threshold); the message names the measurement."""
 
@@ -228,7 +232,7 @@ class SafetyLayer:
         if math.isfinite(p[0] + p[1] + p[2]):
             fastest = max(abs(v[0]), abs(v[1]), abs(v[2]), abs(prev[0]), abs(prev[1]), abs(prev[2]))
             if fastest > self._free_speed(p, prev):
-                box = self._velocity_box(p, prev)
+                box = self._velocity_box(p, prev, returning=not rest)
                 self._clip_to_box(v, box)
         self._limit_change(v, prev, 0, self._linear_change, box)
         self._limit_change(v, prev, 3, self._angular_change, None)
@@ -249,6 +253,25 @@ class SafetyLayer:
             if value > high or value < low:
                 v[axis] = high if value > high else low
                 self._flag(Limit.WORKSPACE)
+        fitted = self._into_speed_ball(v[0], v[1], v[2], box)
+        if fitted != (v[0], v[1], v[2]):
+            v[0], v[1], v[2] = fitted
+            self._flag(self._linear_cap[1])
+
+    def _into_speed_ball(
+        self, x: float, y: float, z: float, box: list[tuple[float, float]]
+    ) -> tuple[float, float, float]:
+        """A point of the velocity ``box`` (m/s) is brought within the linear speed cap along the way
+        to the box's point nearest rest, so it stays in the box. Only a return (a bound that excludes
+        rest, beyond a wall) can take a capped command past the cap; otherwise this changes nothing."""
+        cx, cy, cz = (min(max(0.0, low), high) for low, high in box)  # at most the return speeds
+        cap = self._linear_cap[0]
+        if (cx == cy == cz == 0.0) or x * x + y * y + z * z <= cap * cap:
+            return x, y, z
+        gx, gy, gz = x - cx, y - cy, z - cz
+        cc, cg, gg = cx * cx + cy * cy + cz * cz, cx * gx + cy * gy + cz * gz, gx * gx + gy * gy + gz * gz
+        s = (-cg + math.sqrt(max(cg * cg - gg * (cc - cap * cap), 0.0))) / gg  # |c + s g| = cap
+        return cx + s * gx, cy + s * gy, cz + s * gz
 
     def _limit_change(
         self,
@@ -261,7 +284,8 @@ class SafetyLayer:
         """Acceleration limit: the change of ``v[start:start + 3]`` from ``prev`` at most ``budget``
         (m/s or rad/s per tick), keeping ``v`` inside the per-axis velocity ``box`` when given.
 
-        Inside the box and the speed ball sits ``q``, ``prev`` clipped to the box: the braking that
+        Inside the box and the speed ball sits ``q``, ``prev`` clipped to the box (and brought into
+        the ball, :meth:`_into_speed_ball`, which only a return needs): the braking that
         the box demands (per axis at most ``a dt / sqrt(3)``, so ``|q - prev| <= a dt``). The
         command is the point farthest from ``q`` towards ``v`` that the budget reaches; every point
         of that segment lies in the box and the speed ball, both being convex. Without a box ``q``
@@ -277,6 +301,7 @@ class SafetyLayer:
             qx, qy, qz = prev[a], prev[b], prev[c]
         else:
             qx, qy, qz = (min(max(prev[i], box[i][0]), box[i][1]) for i in (a, b, c))
+            qx, qy, qz = self._into_speed_ball(qx, qy, qz, box)
         ex, ey, ez = qx - prev[a], qy - prev[b], qz - prev[c]
         e2 = ex * ex + ey * ey + ez * ez
         if e2 >= budget * budget:  # only after the robot was pushed or the limits changed
@@ -332,23 +357,39 @@ class SafetyLayer:
         room = min(x - low[0], high[0] - x, y - low[1], high[1] - y, z - low[2], high[2] - z)
         room -= 0.5 * self._dt * max(abs(prev[0]), abs(prev[1]), abs(prev[2]))
         if room <= 0.0:
-            return 0.0
+            return -1.0  # on or beyond a wall: the box may ask for a return even at rest speeds
         step = self._brake_step
         return math.sqrt(2.0 * step * room / self._dt) - 0.5 * step
 
-    def _velocity_box(self, p: list[float], prev: list[float]) -> list[tuple[float, float]]:
+    def _velocity_box(
+        self, p: list[float], prev: list[float], returning: bool = True
+    ) -> list[tuple[float, float]]:
         """Per-axis (low, high) bounds (m/s) on the linear command at position p (m): the braking speed
         towards each wall. The room is counted from ``p + prev dt / 2``: a robot that follows speedL
         moves with the mean of the last and this command, half a tick of ``prev`` beyond ``p``.
-        Outside the box the bound towards the wall it crossed is 0: only motion back in."""
+        With the robot beyond a wall the bound towards it is a return: motion back in at no less than
+        min(excess / :data:`RETURN_TIME_S`, :data:`RETURN_SPEED_MPS`), so a robot that drifts out
+        (its own path error, a push) is brought back rather than left there; without ``returning``
+        (rest) the bound is 0, only motion back in."""
         half = 0.5 * self._dt
         box = []
         for axis in range(3):
-            ahead = p[axis] + half * prev[axis]
+            x, ahead = p[axis], p[axis] + half * prev[axis]
+            low, high = self._low[axis], self._high[axis]
             box.append(
-                (-self._braking_speed(ahead - self._low[axis]), self._braking_speed(self._high[axis] - ahead))
+                (
+                    -self._wall_speed(ahead - low, x - low, returning),
+                    self._wall_speed(high - ahead, high - x, returning),
+                )
             )
         return box
+
+    def _wall_speed(self, room: float, margin: float, returning: bool) -> float:
+        """m/s: the bound on the speed towards a wall ``room`` m ahead of where the robot moves this
+        tick; ``margin``: how far inside the wall the robot is now (m, negative beyond it)."""
+        if margin >= 0.0 or not returning:
+            return self._braking_speed(room)
+        return -min(-margin / RETURN_TIME_S, RETURN_SPEED_MPS)
 
 
 REST_FLAGS = int(Limit.NONFINITE | Limit.STALE | Limit.FORCE | Limit.REFERENCE)

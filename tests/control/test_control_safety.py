@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lerobot_ff.control import Limit, SafetyLayer, SafetyLimits, audit_telemetry
+from lerobot_ff.control.safety import RETURN_SPEED_MPS, RETURN_TIME_S
 
 LIMITS = SafetyLimits(
     workspace_min_m=(-0.5, -0.5, 0.0),
@@ -116,6 +117,28 @@ def test_commands_never_exceed_limits(start, approach, approach_ticks, targets, 
         previous = command
 
 
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(
+    position=positions,
+    approach=directions,
+    approach_ticks=st.integers(0, 120),
+    targets=st.lists(st.tuples(commands, st.booleans()), min_size=1, max_size=40),
+)
+def test_commands_stay_within_limits_beyond_the_walls_too(position, approach, approach_ticks, targets):
+    """A robot held anywhere, inside or beyond walls and corners (where the box asks for a return),
+    told to go at full speed and then anything: on every tick the command is within the speed, step
+    and acceleration limits, and at rest it never speeds up."""
+    safety, previous = SafetyLayer(LIMITS), np.zeros(6)
+    approach_target = np.concatenate([approach * 2.0, np.zeros(3)])
+    for target, rest in [(approach_target, False)] * approach_ticks + targets:
+        safety.begin()
+        command = safety.limit(target, previous, position, DT, rest=rest).copy()
+        check_command(safety, target, previous, command, rest=rest)
+        if rest:
+            assert norm(command[:3]) <= norm(previous[:3]) + EPS
+        previous = command
+
+
 @pytest.mark.parametrize("follower", list(FOLLOWERS))
 def test_turning_on_the_braking_curve_keeps_acceleration_and_box(follower):
     """Issue 11's case: on the braking curve towards x_max at (0.370, 0.336) m/s the command turns to
@@ -174,24 +197,47 @@ def test_braking_curve_stops_at_the_wall():
     assert previous[0] == pytest.approx(0.0, abs=0.01)
 
 
-def test_outside_the_box_only_inward_motion_after_braking_within_the_acceleration_limit():
+def test_outside_the_box_the_command_returns_after_braking_within_the_acceleration_limit():
     """A robot pushed out of the box (beyond +x, below z) while moving out: the outward motion brakes at
-    the acceleration limit (never faster), then only motion back in is allowed."""
-    safety = SafetyLayer(LIMITS)
+    the acceleration limit (never faster), then the command brings it back in at the return speed
+    (RETURN_SPEED_MPS this far out) on the crossed axes only; at rest it only brakes."""
     position = np.array([0.6, 0.0, -0.1])
-    previous = np.array([0.1, 0.0, -0.1, 0, 0, 0])
     outward = np.array([0.1, 0.0, -0.1, 0, 0, 0])
     budget = LIMITS.max_linear_accel_mps2 * DT
-    for _ in range(30):
-        safety.begin()
-        command = safety.limit(outward, previous, position, DT, False).copy()
-        assert norm(command[:3] - previous[:3]) == pytest.approx(min(budget, norm(previous[:3])))
-        assert safety.flags & Limit.WORKSPACE
-        previous = command
-    assert command[0] == 0.0 and command[2] == 0.0
+    for rest in (False, True):
+        safety, previous = SafetyLayer(LIMITS), outward.copy()
+        for tick in range(30):
+            safety.begin()
+            command = safety.limit(outward, previous, position, DT, rest).copy()
+            check_command(safety, outward, previous, command, rest=rest)
+            if tick < 10:  # 0.14 m/s outward: braked at the acceleration limit, not slower
+                assert norm(command[:3] - previous[:3]) == pytest.approx(budget)
+            previous = command
+        back = 0.0 if rest else RETURN_SPEED_MPS
+        assert command[:3] == pytest.approx([-back, 0.0, back], abs=1e-12)
+    safety = SafetyLayer(LIMITS)
     safety.begin()
     inward = safety.limit(np.array([-0.1, 0.0, 0.1, 0, 0, 0]), np.zeros(6), position, DT, False)
     assert inward[0] < 0 and inward[2] > 0
+
+
+def test_a_robot_that_drifts_out_of_the_box_is_brought_back():
+    """A robot whose own path error pushes it beyond +x while it slides along the wall (2 mm/s outward
+    on top of what it is told) stays within RETURN_TIME_S x its drift of the wall, instead of
+    drifting out for as long as the slide lasts (0.2 mm after 0.1 s with the bound at 0)."""
+    safety, previous = SafetyLayer(LIMITS), np.zeros(6)
+    position, drift = np.array([0.5, -0.4, 0.4]), np.array([0.002, 0.0, 0.0])
+    target = np.array([0.3, 0.3, 0.0, 0, 0, 0])  # into the wall and along it
+    worst = 0.0
+    for _ in range(500):  # 1 s
+        safety.begin()
+        command = safety.limit(target, previous, position, DT, rest=False).copy()
+        check_command(safety, target, previous, command)
+        position = position + (command[:3] + drift) * DT
+        worst = max(worst, position[0] - 0.5)
+        previous = command
+    assert command[1] > 0.2  # still sliding along the wall
+    assert worst <= 0.002 * RETURN_TIME_S + 1e-7, worst
 
 
 def test_rest_decelerates_within_the_acceleration_limit():

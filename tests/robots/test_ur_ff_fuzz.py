@@ -3,8 +3,8 @@ lock-step MuJoCo robot: NaN, +-inf, huge values, wrong types, missing / extra / 
 targets outside the box, all-zero poses, pauses and turns at a wall. Every action is accepted exactly when it is
 valid, every control tick keeps every documented limit on the commands (from the telemetry), and
 after whatever came before the robot still reaches a valid target. The fuzz box lies inside what the
-arm can follow (``ur_ff``'s reach check passes for it); a wall turn with rotation keeps the measured TCP
-in it. ``lerobot-ff bench fuzz`` runs the same events at volume (100,000 actions per mode)."""
+arm can follow (``ur_ff``'s reach check passes for it), and the measured TCP stays in it (within 0.5 mm)
+on every tick. ``lerobot-ff bench fuzz`` runs the same events at volume (100,000 actions per mode)."""
 
 import numpy as np
 import pytest
@@ -69,12 +69,12 @@ def test_fuzzed_actions_keep_every_limit_on_every_tick(robots, mode, sequence, t
     goal = np.concatenate([target, fuzz.tilted(home[3:], target_tilt)])
     assert fuzz.reach(robot, goal, stream, seconds=2.5) < 5e-3  # it keeps working
     audit = auditor()
-    # Every command-side limit on every tick, no tick exempt. The measured TCP's box bound is not
-    # asserted on these random examples: the MuJoCo arm's own following error takes it up to
-    # 0.575 mm beyond a wall in spline and stream mode (`lerobot-ff bench fuzz`, README), just
-    # over the 0.5 mm tolerance; the deterministic wall turn below asserts it.
-    breaches = {name: count for name, count in audit.breaches.items() if name != "workspace"}
-    assert sum(breaches.values()) == 0, (audit.breaches, audit.peaks)
+    # Every limit on every tick, no tick exempt: the commands', and the measured TCP within the box
+    # (+ 0.5 mm). Before the safety layer brought a TCP that drifted beyond a wall back (it only
+    # stopped its outward motion), the MuJoCo arm's own following error took it 0.575 mm beyond a
+    # wall in spline and stream mode (`lerobot-ff bench fuzz`), so the bound was left out here.
+    assert sum(audit.breaches.values()) == 0, (audit.breaches, audit.peaks)
+    assert audit.peaks["tcp_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, audit.peaks
     assert audit.peaks["reference_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, audit.peaks
 
 
