@@ -16,6 +16,9 @@ tail_s: 1.0              # s recorded after the slower controller's completion
 rate_hz: 15              # dataset fps = action rate = spline knot rate
 stiffness_n_per_m: 500
 mass_kg: 5
+operator:                # the demonstrations' operator (ff_scripted fields): less precise than the default
+  perception_error_m: 0.0015  # (0.6 mm), so it jams now and then, and it searches after a jam,
+  search_step_m: 0.002        # pecking 2 mm around it: demonstrations of recovering near the hole
 # training: stock lerobot-train, the same for the three datasets
 policy_type: act
 policy:                  # --policy.<key>=<value>: a small state-based ACT (no images, no VAE)
@@ -27,11 +30,13 @@ policy:                  # --policy.<key>=<value>: a small state-based ACT (no i
   n_encoder_layers: 2
   n_decoder_layers: 1
   use_vae: false         # the operator's demonstrations are one mode per state
+  normalization_mapping: # ACT's default leaves ENV (observation.environment_state, the cube's pose) raw
+    {VISUAL: MEAN_STD, STATE: MEAN_STD, ENV: MEAN_STD, ACTION: MEAN_STD}
 train:                   # other lerobot-train options (--<key>=<value>, nested keys dotted): instead of ACT's
   use_policy_training_preset: false  # constant-lr preset, AdamW with warm-up and cosine decay (more successes:
   optimizer: {type: adamw, lr: 3.0e-4, weight_decay: 1.0e-4}  # docs/EXPERIMENTS.md, "Why the policies fail")
   scheduler: {type: cosine_decay_with_warmup, num_warmup_steps: 300, num_decay_steps: 8000, peak_lr: 3.0e-4, decay_lr: 3.0e-6}
-steps: 8000              # 15 epochs; the whole study takes 30 min from an empty cache on a quiet 2-core CPU
+steps: 8000              # 12 epochs; the whole study takes 29 min from an empty cache on a quiet 2-core CPU
 batch_size: 16
 train_seed: 1000
 torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU

@@ -71,6 +71,7 @@ class EpisodeConfig:
     seed: int = 0  # the cube's start pose and the operator's misjudgements of it
     timeout_s: float = 20.0  # simulated time after which the episode counts as a failure
     keep_telemetry: bool = False  # return the control-rate log with the result
+    operator: dict = field(default_factory=dict)  # other FfScriptedConfig fields (e.g. search_step_m)
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -101,6 +102,8 @@ class EpisodeResult:
         """JSON-ready record (NaN becomes None); the telemetry is left out."""
         record = {**asdict(self.config), **_metrics(self)}
         record.pop("keep_telemetry")
+        if not record["operator"]:  # the records of the sweeps keep their keys
+            record.pop("operator")
         return record
 
 
@@ -165,6 +168,7 @@ def make_devices(config: EpisodeConfig):
             action_space=controller.action_space,
             seed=int(config.seed),
             id="experiment",
+            **config.operator,
         )
     )
     teleop.connect()

@@ -51,11 +51,12 @@ def screen_seeds(
     tail_s: float,
     max_duration_s: float | None = None,
     progress: bool = True,
+    operator: dict | None = None,
 ) -> list[Demonstration]:
     """The first ``wanted`` seeds of ``candidates`` where the scripted operator succeeds with every
     controller of ``controllers``, each with its recording time (s): the slowest completion plus
-    ``tail_s``, at most ``max_duration_s`` (a smoke run's cut), rounded up to a whole frame.
-    ValueError when fewer seeds qualify."""
+    ``tail_s``, at most ``max_duration_s`` (a smoke run's cut), rounded up to a whole frame;
+    ``operator``: other ``FfScriptedConfig`` fields. ValueError when fewer seeds qualify."""
     import sys
 
     from tqdm import tqdm
@@ -73,6 +74,7 @@ def screen_seeds(
                         mass_kg=mass_kg,
                         seed=seed,
                         timeout_s=timeout_s,
+                        operator=dict(operator or {}),
                     )
                 )
                 for controller in controllers
@@ -99,6 +101,7 @@ def record_config(
     stiffness_n_per_m: float,
     mass_kg: float,
     resume: bool,
+    operator: dict | None = None,
 ):
     """lerobot-record's configuration of one demonstration: ``ur_ff`` (MuJoCo, lock-step, the
     environment state on, no cameras) with ``controller``'s reference mode, ``ff_scripted``."""
@@ -124,7 +127,11 @@ def record_config(
             id="policy_study",
         ),
         teleop=FfScriptedConfig(
-            rate_hz=rate_hz, action_space=mode.action_space, seed=demonstration.seed, id="policy_study"
+            rate_hz=rate_hz,
+            action_space=mode.action_space,
+            seed=demonstration.seed,
+            id="policy_study",
+            **(operator or {}),
         ),
         dataset=DatasetRecordConfig(
             repo_id=repo_id,
@@ -155,6 +162,7 @@ def record_demonstrations(
     progress: bool = True,
     bar_position: int = 0,
     attempts: int = 3,
+    operator: dict | None = None,
 ) -> list[dict]:
     """Record ``demonstrations`` into a new dataset at ``root`` with ``controller`` (a key of
     :data:`CONTROLLERS` whose action space is pose targets); what LeRobot prints goes to ``log``.
@@ -203,7 +211,15 @@ def record_demonstrations(
                 if part.exists():
                     shutil.rmtree(part)
                 config = record_config(
-                    part, repo_id, controller, demonstration, rate_hz, stiffness_n_per_m, mass_kg, False
+                    part,
+                    repo_id,
+                    controller,
+                    demonstration,
+                    rate_hz,
+                    stiffness_n_per_m,
+                    mass_kg,
+                    False,
+                    operator,
                 )
                 # the loop's first frame (connecting, the first parquet write) eats into its wall time
                 config.dataset.episode_time_s = demonstration.duration_s * stretch + RECORD_SLACK_S

@@ -52,9 +52,11 @@ import shutil
 import subprocess
 import sys
 import time
+import types
+import typing
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, is_dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -134,6 +136,7 @@ class PolicyStudyConfig:
     rate_hz: float = 15.0  # action rate = dataset fps = spline knot rate
     stiffness_n_per_m: float = 500.0
     mass_kg: float = 5.0
+    operator: dict = field(default_factory=dict)  # other FfScriptedConfig fields of the demonstrations
     # training (lerobot-train)
     policy_type: str = "act"
     policy: dict = field(default_factory=dict)
@@ -166,7 +169,13 @@ class PolicyStudyConfig:
             raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
         self.stiffness_n_per_m, self.mass_kg = float(self.stiffness_n_per_m), float(self.mass_kg)
-        self.policy, self.train = dict(self.policy), dict(self.train)
+        self.policy, self.train, self.operator = dict(self.policy), dict(self.train), dict(self.operator)
+        from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
+
+        clash = {"rate_hz", "action_space", "seed", "id"} & set(self.operator)
+        if clash:
+            raise ValueError(f"operator must not set {sorted(clash)}: the study sets them")
+        FfScriptedConfig(**self.operator)  # a bad operator option fails here, not after the screening
         owned = {"steps", "batch_size", "seed", "output_dir", "dataset.root", "dataset.repo_id", "job_name"}
         clash = owned & set(flat_options(self.train))
         if clash:
@@ -175,7 +184,10 @@ class PolicyStudyConfig:
     def demo_settings(self) -> dict:
         keys = ("demonstrations", "demo_first_seed", "demo_candidates", "tail_s", "max_demo_s")
         keys += ("demo_timeout_s", "rate_hz", "stiffness_n_per_m", "mass_kg")
-        return {key: getattr(self, key) for key in keys}
+        settings = {key: getattr(self, key) for key in keys}
+        if self.operator:  # only when set: earlier recordings keep their key
+            settings["operator"] = dict(self.operator)
+        return settings
 
     def train_settings(self, dataset: str) -> dict:
         keys = ("policy_type", "policy", "steps", "batch_size", "train_seed")
@@ -243,6 +255,7 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
         config.tail_s,
         config.max_demo_s,
         progress=config.progress,
+        operator=config.operator,
     )
     jobs = [
         dict(
@@ -256,6 +269,7 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
             log=log_dir / f"record_{name}.log",
             progress=config.progress,
             bar_position=position,
+            operator=config.operator,
         )
         for position, name in enumerate(RECORDED)
     ]
@@ -292,6 +306,10 @@ def _map(function, jobs: list, workers: int) -> list:
 
 def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_dir: Path) -> list[str]:
     """Stock lerobot-train's command line for one of the three trainings (CPU, no eval, one checkpoint)."""
+    import lerobot.policies  # noqa: F401  (registers the policy types)
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.configs.train import TrainPipelineConfig
+
     command = [
         sys.executable,
         "-m",
@@ -311,20 +329,38 @@ def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_di
         "--num_workers=0",
         "--wandb.enable=false",
     ]
-    for options in (flat_options(config.policy, "policy."), flat_options(config.train)):
+    policy_class = PreTrainedConfig.get_choice_class(config.policy_type)
+    for options in (
+        flat_options(config.policy, "policy.", policy_class),
+        flat_options(config.train, config_class=TrainPipelineConfig),
+    ):
         command += [f"--{key}={_cli(value)}" for key, value in sorted(options.items())]
     return command
 
 
-def flat_options(options: dict, prefix: str = "") -> dict:
-    """Nested options ``{"optimizer": {"lr": 1e-4}}`` as lerobot-train's dotted ``{"optimizer.lr": 1e-4}``."""
+def flat_options(options: dict, prefix: str = "", config_class: type | None = None) -> dict:
+    """Nested options ``{"optimizer": {"lr": 1e-4}}`` as lerobot-train's dotted ``{"optimizer.lr": 1e-4}``.
+
+    With ``config_class`` (the dataclass the options set), a dict is dotted only where its field
+    is itself a config (a dataclass); a mapping field such as a policy's ``normalization_mapping``
+    stays whole (draccus takes it as one JSON value). Without it every dict is dotted."""
+    hints = typing.get_type_hints(config_class) if config_class is not None else {}
     flat = {}
     for key, value in options.items():
-        if isinstance(value, dict):
-            flat.update(flat_options(value, f"{prefix}{key}."))
+        nested = _config_type(hints[key]) if key in hints else None
+        if isinstance(value, dict) and (config_class is None or nested is not None):
+            flat.update(flat_options(value, f"{prefix}{key}.", nested))
         else:
             flat[f"{prefix}{key}"] = value
     return flat
+
+
+def _config_type(hint) -> type | None:
+    """The dataclass a field holds (``X`` or ``X | None``), or None for any other type."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        members = [member for member in typing.get_args(hint) if member is not type(None)]
+        hint = members[0] if len(members) == 1 else None
+    return hint if isinstance(hint, type) and is_dataclass(hint) else None
 
 
 def _cli(value) -> str:

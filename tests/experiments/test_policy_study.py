@@ -145,6 +145,55 @@ def test_train_options_reach_lerobot_train_flattened_and_key_the_checkpoint(tmp_
         PolicyStudyConfig(train={"steps": 5})
 
 
+def test_a_mapping_policy_option_reaches_lerobot_train_whole(tmp_path):
+    """ACT normalises no ENV feature unless its normalization_mapping says so: a dict-valued
+    option must reach draccus as one value, not as dotted keys it refuses."""
+    import draccus
+    from lerobot.configs.types import NormalizationMode
+    from lerobot.policies.act.configuration_act import ACTConfig
+
+    mapping = {"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ENV": "MEAN_STD", "ACTION": "MEAN_STD"}
+    config = PolicyStudyConfig(policy_type="act", policy={"normalization_mapping": mapping})
+    command = train_command(config, "position", tmp_path / "data", tmp_path / "run")
+    policy_args = [arg.replace("--policy.", "--", 1) for arg in command if arg.startswith("--policy.")]
+    policy_args = [arg for arg in policy_args if not arg.startswith(("--type=", "--device="))]
+    parsed = draccus.parse(ACTConfig, args=policy_args)
+    assert parsed.normalization_mapping["ENV"] is NormalizationMode.MEAN_STD
+    assert not any(arg.startswith("--policy.normalization_mapping.") for arg in command)
+
+
+def test_operator_options_reach_the_screening_and_the_recordings_and_key_the_datasets(tmp_path):
+    """``operator`` (other FfScriptedConfig fields: a searching, less precise operator) goes into
+    every recorded demonstration's teleoperator and the screening's episodes, and into the
+    datasets' cache key only when set (earlier recordings keep theirs)."""
+    from lerobot_ff.experiments.episode import EpisodeConfig, make_devices
+    from lerobot_ff.experiments.policy_demos import Demonstration, record_config
+
+    options = {"perception_error_m": 0.0015, "search_step_m": 0.002}
+    config = PolicyStudyConfig(operator=options)
+    assert config.demo_settings()["operator"] == options
+    assert "operator" not in PolicyStudyConfig().demo_settings()
+    assert stage_key(config.demo_settings()) != stage_key(PolicyStudyConfig().demo_settings())
+    recording = record_config(
+        tmp_path / "d", "local/d", "position", Demonstration(seed=3, duration_s=2.0), 15.0, 500.0, 5.0,
+        False, config.operator,
+    )  # fmt: skip
+    assert (recording.teleop.search_step_m, recording.teleop.perception_error_m) == (0.002, 0.0015)
+    assert recording.teleop.seed == 3  # the study's own fields stay the study's
+    robot, teleop = make_devices(EpisodeConfig(seed=3, operator=options))
+    try:
+        robot.send_action(teleop.get_action())  # the operator of the trial now exists
+        assert teleop.operator.skill.search_step_m == 0.002
+        assert teleop.operator.skill.perception_error_m == 0.0015
+    finally:
+        robot.disconnect()
+        teleop.disconnect()
+    with pytest.raises(ValueError, match="operator must not set"):
+        PolicyStudyConfig(operator={"seed": 1})
+    with pytest.raises(ValueError, match="search_step_m"):
+        PolicyStudyConfig(operator={"search_step_m": -0.001})
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -211,6 +260,15 @@ def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(tmp
         assert provenance["action_space"] == action_space, (name, provenance)
         assert provenance["recording"]["reference_mode"] == mode, (name, provenance)
         assert provenance["recording"]["episodes"] == [0, 1], (name, provenance)
+
+    # the study's policies normalise the privileged state too (ACT's default would leave it in raw m, rad)
+    preprocessor = json.loads(
+        (Path(first["run"]["policies"]["position"]) / "policy_preprocessor.json").read_text()
+    )
+    norm_maps = [
+        step["config"]["norm_map"] for step in preprocessor["steps"] if "norm_map" in step.get("config", {})
+    ]
+    assert norm_maps and all(norm_map.get("ENV") == "MEAN_STD" for norm_map in norm_maps), norm_maps
 
     second = run("second")
     assert second["run"]["datasets_from_cache"] and second["run"]["policies_trained"] == []

@@ -23,27 +23,35 @@ def rows() -> tuple[dict[str, dict], str]:
     return {s["controller"]: s for s in document["summary"]}, table_ii(document["summary"])
 
 
-# Measured by the full study of docs/EXPERIMENTS.md (50 demonstrations per dataset, ACT d=128 without
-# VAE, 8000 steps of batch 16 with AdamW 3e-4 and cosine decay, 50 trials per row): 4 / 4 / 3 / 4 / 0
-# successes of 50 (baseline / FD / spline / spline+acc / ablation). The policies hold the cube
-# several mm off the axis of a hole with 0.5 mm a side (docs/EXPERIMENTS.md, "Why the policies
-# fail"); longer training, other learning rates, a wider model and re-planning every frame did not
-# change that. With the earlier constant-lr preset: baseline 2/50, every other row 0/50.
+# Measured by the full study of docs/EXPERIMENTS.md (50 demonstrations per dataset by an operator that
+# misjudges the cube by 1.5 mm and searches after a jam, ACT d=128 without VAE with the environment
+# state normalised, 8000 steps of batch 16 with AdamW 3e-4 and cosine decay, 50 trials per row):
+# 3 / 10 / 10 / 11 / 4 successes of 50 (baseline / FD / spline / spline+acc / ablation). The policies
+# lift the cube in 44-48 of 50 trials and mostly fail to get it into a hole with 0.5 mm a side
+# (docs/EXPERIMENTS.md, "Why the policies fail"). Before: 4 / 4 / 3 / 4 / 0 (exact operator, raw
+# environment state), 1 / 0 / 9 / 9 / 7 (exact operator, normalised state).
 UNDERTRAINED = (
-    "measured: 4 / 4 / 3 / 4 / 0 successes of 50 (baseline / FD / spline / spline+acc / ablation); "
-    "the policies place the cube several mm off the axis of a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
+    "measured: 3 / 10 / 10 / 11 / 4 successes of 50 (baseline / FD / spline / spline+acc / ablation); "
+    "the policies rarely get the cube into a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
+)
+FD_NOT_FASTER = (
+    "measured: FD 8.37 s (var 15.4, N 10) vs baseline 11.25 s (var 5.5, N 3), t -1.57, one-tailed "
+    "p 0.085; it held (p 0.008) in the previous committed run, on 4 successes per row"
+)
+ABLATION_NOT_SLOWER = (
+    "measured: ablation 8.21 s (N 4) vs baseline 11.25 s (N 3), t -2.13, one-tailed p (increase) 0.93: "
+    "faster, not slower, on a handful of successes"
 )
 
 
+@pytest.mark.xfail(strict=True, reason=FD_NOT_FASTER)
 def test_the_finite_difference_policy_is_faster_than_the_baseline(rows):
-    """Holds in the committed run (6.95 vs 8.27 s, t -3.79, p 0.008), on 4 successes per row: a run
-    with the same settings on the earlier recordings had FD succeed once (docs/EXPERIMENTS.md)."""
     by_row, table = rows
     p = by_row["finite_difference"]["welch_p_vs_baseline"]
     assert p is not None and p < 0.05, table
 
 
-@pytest.mark.xfail(strict=True, reason=UNDERTRAINED)
+@pytest.mark.xfail(strict=True, reason=ABLATION_NOT_SLOWER)
 def test_the_ablation_is_slower_than_the_baseline(rows):
     by_row, table = rows
     assert by_row["ablation"]["welch_alternative"] == "greater"

@@ -38,6 +38,9 @@ class FfScriptedConfig(TeleoperatorConfig):
     # phase change), and the seed of those errors (with the trial number; None: fresh entropy).
     perception_error_m: float = 0.0006
     seed: int | None = 0
+    # After a jam in the hole: 0 backs up and aligns again; > 0 searches (m between the points of a
+    # peck search around where it jammed, ``planner.SEARCH_PATTERN``) before it aligns again.
+    search_step_m: float = 0.0
 
     def __post_init__(self):
         if self.rate_hz is not None and not self.rate_hz > 0:
@@ -48,6 +51,8 @@ class FfScriptedConfig(TeleoperatorConfig):
             raise ValueError(f"action_space must be 'pose' or 'bspline', got {self.action_space!r}")
         if not self.perception_error_m >= 0:
             raise ValueError(f"perception_error_m must be >= 0 m, got {self.perception_error_m}")
+        if not self.search_step_m >= 0:
+            raise ValueError(f"search_step_m must be >= 0 m, got {self.search_step_m}")
         for name in ("speed_mps", "near_speed_mps", "fine_speed_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0 m/s, got {getattr(self, name)}")

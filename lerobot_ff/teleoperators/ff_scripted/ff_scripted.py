@@ -160,6 +160,7 @@ class FfScripted(Teleoperator):
             near_speed_mps=cfg.near_speed_mps,
             fine_speed_mps=cfg.fine_speed_mps,
             perception_error_m=cfg.perception_error_m,
+            search_step_m=cfg.search_step_m,
         )
         fingertips = float(driver.default_tcp_offset[2] - driver.tcp_offset[2])
         self.operator = ScriptedOperator(

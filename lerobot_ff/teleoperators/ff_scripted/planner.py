@@ -23,6 +23,9 @@ from lerobot_ff.sim.scene import HoleGeometry
 from lerobot_ff.trajectory.so3 import compose_rotvec, rotation_matrix, rotvec_difference
 
 PATH_SAMPLES = 33  # points along a straight move checked against the fixture's footprint
+# The search's points around the first jam, in units of Skill.search_step_m: the four sides first,
+# then the corners (a step of 2 mm with a 1.5 mm catch of the chamfer covers errors up to 3 mm).
+SEARCH_PATTERN = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1))
 
 
 def minimum_jerk(start: np.ndarray, goal: np.ndarray, duration: float, t: float):
@@ -134,6 +137,13 @@ class Skill:
     jam_timeout_s: float = 1.0  # no progress this long after an insertion move: jammed, retry
     max_corrections: int = 6  # alignment corrections before inserting anyway
     perception_error_m: float = 0.0006  # standard deviation of the operator's judgement of the cube's x, y
+    # Lateral spacing of the search after a jam: the cube is lifted to the alignment gap, moved to the
+    # next point of SEARCH_PATTERN around where it jammed and inserted again (a peck search, as people
+    # feel for a hole). 0: no search, after a jam the operator backs up and aligns again.
+    search_step_m: float = 0.0
+    search_wait_s: float = (
+        0.3  # a search point's insertion counts as jammed after this (s; not jam_timeout_s)
+    )
 
 
 class Phase(enum.Enum):
@@ -144,6 +154,7 @@ class Phase(enum.Enum):
     TRANSFER = "transfer"  # over the hole, cube turned square to it
     ALIGN = "align"  # just above the hole, centred (closed loop on the cube)
     INSERT = "insert"  # down into the hole (compliance does the rest)
+    SEARCH = "search"  # jammed: up to the alignment gap and over to the next point around the jam
     RELEASE = "release"  # open, wait for the fingers
     RETREAT = "retreat"  # up, clear of the fixture
     WAIT = "wait"  # watch the cube until it rests, then start over
@@ -179,6 +190,8 @@ class PhaseMachine:
         self._last: Perception | None = None
         self._goal: np.ndarray | None = None
         self._cube_speed = 0.0  # m/s, from the last two perceptions
+        self._search_centre: np.ndarray | None = None  # (2,) m: the insertion's (x, y) at the first jam
+        self._searched = 0  # points of SEARCH_PATTERN tried since
         self._tcp_speed = 0.0
 
     def decide(self, seen: Perception, move_done: bool) -> Step:
@@ -228,6 +241,7 @@ class PhaseMachine:
         if self._arrived(seen, move_done):
             self._grasp_offset = self._cube_in_tool(seen)
             self.corrections = 0
+            self._search_centre, self._searched = None, 0
             over = self._over_hole(seen, self.skill.align_gap_m)
             return self._enter(Phase.ALIGN, seen, over, 1.0, self.skill.near_speed_mps)
         return self._stay(1.0)
@@ -256,14 +270,33 @@ class PhaseMachine:
         return self._enter(Phase.ALIGN, seen, corrected, 1.0, self.skill.fine_speed_mps)
 
     def _insert(self, seen, move_done) -> Step:
-        bottom = seen.cube_pose[2] - self.hole.cube_half
-        if bottom < self.hole.top_z - self.skill.insert_depth_m + 0.002:
+        if self._inserted(seen):
             return self._enter(Phase.RELEASE, seen, None, 0.0)
-        if self._done_since is not None and seen.t - self._done_since > self.skill.jam_timeout_s:
-            back = self._goal.copy()  # jammed: back up and align again
-            back[2] += self.skill.align_gap_m + self.skill.insert_depth_m
-            self.corrections = 0
-            return self._enter(Phase.ALIGN, seen, back, 1.0, self.skill.fine_speed_mps)
+        timeout = self.skill.search_wait_s if self._searched else self.skill.jam_timeout_s
+        if self._done_since is not None and seen.t - self._done_since > timeout:
+            up = self._goal.copy()  # jammed: back up to the alignment gap
+            up[2] += self.skill.align_gap_m + self.skill.insert_depth_m
+            if self.skill.search_step_m > 0 and self._searched < len(SEARCH_PATTERN):
+                if self._search_centre is None:
+                    self._search_centre = up[:2].copy()
+                offset = np.array(SEARCH_PATTERN[self._searched], dtype=float) * self.skill.search_step_m
+                up[:2] = self._search_centre + offset
+                self._searched += 1
+                return self._enter(Phase.SEARCH, seen, up, 1.0, self.skill.near_speed_mps)
+            self.corrections = 0  # and align again
+            self._search_centre, self._searched = None, 0
+            return self._enter(Phase.ALIGN, seen, up, 1.0, self.skill.fine_speed_mps)
+        return self._stay(1.0)
+
+    def _search(self, seen, move_done) -> Step:
+        if not self._holding(seen):
+            return self._enter(Phase.RELEASE, seen, None, 0.0)
+        if self._inserted(seen):
+            return self._enter(Phase.RELEASE, seen, None, 0.0)
+        if self._arrived(seen, move_done, self.skill.place_tolerance_m):
+            down = self._goal.copy()
+            down[2] -= self.skill.align_gap_m + self.skill.insert_depth_m
+            return self._enter(Phase.INSERT, seen, down, 1.0, self.skill.fine_speed_mps)
         return self._stay(1.0)
 
     def _release(self, seen, move_done) -> Step:
@@ -311,6 +344,11 @@ class PhaseMachine:
             self._cube_speed = float(np.linalg.norm(seen.cube_pose[:3] - last.cube_pose[:3])) / dt
             self._tcp_speed = float(np.linalg.norm(seen.tcp_pose[:3] - last.tcp_pose[:3])) / dt
         self._last = seen
+
+    def _inserted(self, seen: Perception) -> bool:
+        """The cube's bottom is down in the hole (within 2 mm of the insertion depth)."""
+        bottom = seen.cube_pose[2] - self.hole.cube_half
+        return bottom < self.hole.top_z - self.skill.insert_depth_m + 0.002
 
     def _settled(self, t: float, still: bool) -> bool:
         """True once ``still`` has held for the skill's wait time (perception clock)."""

@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 from lerobot_ff.sim.scene import CUBE_START_X, CUBE_START_Y
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator
 from lerobot_ff.teleoperators.ff_scripted.planner import (
+    SEARCH_PATTERN,
     Perception,
     Phase,
     PhaseMachine,
@@ -142,9 +143,9 @@ def test_phase_machine_moves_to_where_the_cube_went():
     assert step.phase is Phase.APPROACH and step.goal[0] == pytest.approx(pushed[0])
 
 
-def grasped_machine(gripper: float = 0.55):
+def grasped_machine(gripper: float = 0.55, skill: Skill | None = None):
     """A machine that has closed on the cube at the grasp pose (gripper settled at ``gripper``)."""
-    machine = PhaseMachine(HOLE)
+    machine = PhaseMachine(HOLE, skill)
     machine.decide(seen(0.0, HOME), move_done=True)
     machine.decide(seen(0.1, machine._goal), move_done=True)  # -> DESCEND
     grasp = machine._goal.copy()
@@ -244,6 +245,50 @@ def test_a_jammed_insertion_backs_up_and_aligns_again():
     step, t = decide_until_move(machine, lambda t: cube.seen(t, stuck), t)
     assert step.phase is Phase.ALIGN
     assert t > machine.skill.jam_timeout_s
+
+
+def test_a_jammed_insertion_searches_around_the_jam_then_aligns_again():
+    """With a search step the operator pecks: up to the alignment gap, over to the next point of the
+    pattern around where it first jammed, down again; once every point jammed it aligns again."""
+    step_m = 0.002
+    machine, grasp, step, t = grasped_machine(skill=Skill(search_step_m=step_m))
+    skill, cube = machine.skill, HeldCube(grasp)
+    for _ in range(3):  # transfer, align, insert
+        goal = step.goal
+        step, t = decide_until_move(machine, lambda t, goal=goal: cube.seen(t, goal), t)
+    assert step.phase is Phase.INSERT
+    first, lift = step.goal.copy(), skill.align_gap_m + skill.insert_depth_m
+    for offset in SEARCH_PATTERN:
+        stuck = step.goal.copy()
+        stuck[2] += skill.insert_depth_m  # the cube sits on the plate
+        step, t = decide_until_move(machine, lambda t, stuck=stuck: cube.seen(t, stuck), t)
+        assert step.phase is Phase.SEARCH and step.gripper == 1.0
+        np.testing.assert_allclose(step.goal[:2] - first[:2], np.array(offset) * step_m, atol=1e-12)
+        assert step.goal[2] == pytest.approx(first[2] + lift)
+        over = step.goal
+        step, t = decide_until_move(machine, lambda t, over=over: cube.seen(t, over), t)
+        assert step.phase is Phase.INSERT and step.goal[2] == pytest.approx(first[2])
+        np.testing.assert_allclose(step.goal[:2], over[:2])
+    stuck = step.goal.copy()
+    stuck[2] += skill.insert_depth_m
+    step, t = decide_until_move(machine, lambda t: cube.seen(t, stuck), t)
+    assert step.phase is Phase.ALIGN  # the pattern is spent: look again
+
+
+def test_a_search_that_finds_the_hole_releases_the_cube():
+    machine, grasp, step, t = grasped_machine(skill=Skill(search_step_m=0.002))
+    cube = HeldCube(grasp)
+    for _ in range(3):
+        goal = step.goal
+        step, t = decide_until_move(machine, lambda t, goal=goal: cube.seen(t, goal), t)
+    stuck = step.goal.copy()
+    stuck[2] += machine.skill.insert_depth_m
+    step, t = decide_until_move(machine, lambda t: cube.seen(t, stuck), t)
+    over = step.goal
+    step, t = decide_until_move(machine, lambda t: cube.seen(t, over), t)
+    assert step.phase is Phase.INSERT
+    inserted = step.goal
+    assert machine.decide(cube.seen(t + 0.5, inserted), move_done=True).phase is Phase.RELEASE
 
 
 def test_operator_publishes_at_its_rate_and_acts_on_what_it_saw_a_reaction_ago():
