@@ -141,9 +141,8 @@ class Skill:
     # next point of SEARCH_PATTERN around where it jammed and inserted again (a peck search, as people
     # feel for a hole). 0: no search, after a jam the operator backs up and aligns again.
     search_step_m: float = 0.0
-    search_wait_s: float = (
-        0.3  # a search point's insertion counts as jammed after this (s; not jam_timeout_s)
-    )
+    # s: a search point's insertion counts as jammed after this (instead of jam_timeout_s)
+    search_wait_s: float = 0.3
 
 
 class Phase(enum.Enum):
@@ -289,9 +288,7 @@ class PhaseMachine:
         return self._stay(1.0)
 
     def _search(self, seen, move_done) -> Step:
-        if not self._holding(seen):
-            return self._enter(Phase.RELEASE, seen, None, 0.0)
-        if self._inserted(seen):
+        if not self._holding(seen) or self._inserted(seen):  # dropped it, or it went in on the way
             return self._enter(Phase.RELEASE, seen, None, 0.0)
         if self._arrived(seen, move_done, self.skill.place_tolerance_m):
             down = self._goal.copy()
