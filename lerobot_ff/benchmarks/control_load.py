@@ -160,7 +160,7 @@ class CameraLoad:
 
     def frame(self) -> None:
         began = time.perf_counter()
-        images = {name: self.driver.render(name) for name in CAMERAS}
+        images = self.driver.render_all(dict.fromkeys(CAMERAS))
         with self.observation.lock:
             self.observation.images.update(images)
         self.render_s += time.perf_counter() - began

@@ -8,7 +8,8 @@ commands, from four pieces that share one MuJoCo model and data:
 - :class:`lerobot_ff.sim.wrist.WristSensor`: the wrist force/torque sensor (``read_state``'s wrench);
 - :class:`lerobot_ff.sim.task.CubeInHoleTask`: the trial (cube start, the cone's drops, success,
   insertion force);
-- :class:`lerobot_ff.sim.cameras.SceneCameras`: camera images (``render``).
+- :class:`lerobot_ff.sim.cameras.SceneCameras`: camera images (``render``; ``render_all``: the cameras of
+  one instant, rendered in parallel).
 
 Two ways to run, same code: lock-step (``realtime=False``; ``wait_period`` advances the physics by
 ``period_s`` and returns at once, for envs and experiments) and real time (``realtime=True``;
@@ -25,7 +26,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -323,8 +324,13 @@ class MujocoDriver:
 
     def render(self, camera: str, size: tuple[int, int] | None = None) -> np.ndarray:
         """(H, W, 3) uint8 image from ``camera`` ("front" or "wrist") at ``size`` (width, height) px,
-        the driver's ``camera_size`` by default. Call it from one thread (its GL context's)."""
+        the driver's ``camera_size`` by default."""
         return self.cameras.render(camera, size)
+
+    def render_all(self, sizes: Mapping[str, tuple[int, int] | None]) -> dict[str, np.ndarray]:
+        """Images of one instant from several cameras, {camera: size (width, height) px or None for
+        ``camera_size``}, rendered in parallel: {camera: (H, W, 3) uint8}."""
+        return self.cameras.render_all(sizes)
 
     # --- internals ------------------------------------------------------------------------------------
 

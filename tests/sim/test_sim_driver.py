@@ -194,6 +194,32 @@ def test_render_front_and_wrist():
         d.disconnect()
 
 
+def test_cameras_render_together_from_any_thread_and_release_their_threads():
+    """render_all gives each camera the image render gives it alone (same instant, same size), from
+    the main thread or another one, and close ends every renderer's thread."""
+    import threading
+
+    d = MujocoDriver(camera_size=(160, 120))
+    d.connect()
+    try:
+        advance(d, 0.05)
+        alone = {camera: d.render(camera) for camera in ("front", "wrist")}
+        together = d.render_all({"front": None, "wrist": (160, 120)})
+        assert together.keys() == alone.keys()
+        for camera, image in alone.items():
+            np.testing.assert_array_equal(together[camera], image)
+        assert not np.array_equal(together["front"], together["wrist"])  # two views, not one twice
+        from_elsewhere = {}
+        worker = threading.Thread(target=lambda: from_elsewhere.update(d.render_all({"front": None})))
+        worker.start()
+        worker.join()
+        np.testing.assert_array_equal(from_elsewhere["front"], alone["front"])
+        assert any(t.name.startswith("render-") for t in threading.enumerate())
+    finally:
+        d.disconnect()
+    assert not any(t.name.startswith("render-") for t in threading.enumerate())
+
+
 def test_the_coarse_tessellation_keeps_the_cube_readable_in_both_cameras():
     """Cheap rendering (TESSELLATION) must not cost the task's content: the red cube is seen by the
     front and the wrist camera at 320 x 240, and the renderer really uses the coarse settings."""

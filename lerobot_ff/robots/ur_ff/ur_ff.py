@@ -180,8 +180,7 @@ class UrFf(Robot):
             for camera in self.cameras.values():
                 camera.connect()
             if self.config.backend == "mujoco":  # set up the renderers now, so the first frame is on time
-                for name, size in self.config.sim_cameras.items():
-                    self.driver.render(name, tuple(size))
+                self.driver.render_all(self.config.sim_cameras)
         except BaseException:
             self._close_connection()
             raise
@@ -405,8 +404,7 @@ class UrFf(Robot):
             cube[3:] = self._cube_rotvec(cube[3:])
             observation.update(zip(ENVIRONMENT_STATE_KEYS, cube.tolist(), strict=True))
         if self.config.backend == "mujoco":
-            for name, size in self.config.sim_cameras.items():
-                observation[name] = self.driver.render(name, tuple(size))
+            observation.update(self.driver.render_all(self.config.sim_cameras))
         for name, camera in self.cameras.items():
             observation[name] = camera.read_latest()
         return observation
