@@ -13,7 +13,9 @@ machine do not inflate. A driver-only run (``MujocoDriver`` alone: read the stat
 ratio was first measured) is the baseline: its real-time factor per
 CPU second of its thread (target >= 10x), the lock-step stack's cost over it per control period
 (``lockstep_over_driver``), and the cameras' render time per frame period against the physics of
-one frame period (``render_over_physics``).
+one frame period (``render_over_physics``). The cameras of an observation render in parallel;
+its baseline, the same two cameras rendered one after the other, is measured in alternating blocks
+on one driver (``render_together_over_apart``).
 """
 
 from __future__ import annotations
@@ -122,6 +124,42 @@ def physics_only(periods: int, speed_m_s: float = 0.05) -> dict:
     }
 
 
+def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: int = 10) -> dict:
+    """ms per observation of the front and wrist cameras rendered together (``render_all``, in
+    parallel) and one after the other (``render`` each: the baseline), in alternating blocks of
+    ``observations`` on one driver, the physics advanced one frame period before each."""
+    import numpy as np
+
+    from lerobot_ff.sim.driver import MujocoDriver
+
+    driver = MujocoDriver(camera_size=size)
+    driver.connect()
+    cameras = {"front": None, "wrist": None}
+    frame_periods = round(1.0 / (ACTION_FPS * driver.period_s))
+    ways = {
+        "together": lambda: driver.render_all(cameras),
+        "apart": lambda: [driver.render(camera) for camera in cameras],
+    }
+    times: dict[str, list[float]] = {way: [] for way in ways}
+    try:
+        for render in ways.values():
+            render()  # the renderers' GL contexts are made on the first render
+        for _ in range(blocks):
+            for way, render in ways.items():
+                for _ in range(observations):
+                    for _ in range(frame_periods):
+                        driver.wait_period(driver.init_period())
+                    began = time.perf_counter()
+                    render()
+                    times[way].append(time.perf_counter() - began)
+    finally:
+        driver.disconnect()
+    result = {f"{way}_ms_per_observation": float(np.median(t)) * 1e3 for way, t in times.items()}
+    result["together_over_apart"] = result["together_ms_per_observation"] / result["apart_ms_per_observation"]
+    result["observations"] = observations * blocks
+    return result
+
+
 def print_table(runs: dict[str, dict], physics: dict, passed: dict) -> None:
     print(
         f"{'run':>8} {'sim s':>7} {'wall s':>7} {'RTF':>6} {'RTF cpu':>8} {'us/period':>10} {'ms/frame':>9} {'trials':>7}"
@@ -146,6 +184,7 @@ def main(output: str, quick: bool = False) -> int:
     nocam_s, cam_s, physics_periods = (2.0, 1.0, 1000) if quick else (60.0, 20.0, 20000)
     physics = physics_only(physics_periods)
     at_rest = physics_only(physics_periods, speed_m_s=0.0)  # how issue 10 measured the driver before
+    render_ab = render_together_vs_apart(CAMERA_SIZES["cam320"], 5 if quick else 30)
     runs = {"nocam": run_task(nocam_s, camera_size=None)}
     for name, size in CAMERA_SIZES.items():
         runs[name] = run_task(cam_s, camera_size=size)
@@ -178,6 +217,7 @@ def main(output: str, quick: bool = False) -> int:
         metrics[f"render_over_physics_{name}_cpu"] = (
             2 * render_cpu_ms * 1e3 / (physics["cpu_us_per_period"] * periods_per_frame)
         )
+    metrics["render_together_over_apart_cam320"] = render_ab["together_over_apart"]
     passed = {
         "realtime_factor_nocam_min": metrics["realtime_factor_nocam"] >= TARGETS["realtime_factor_nocam_min"],
         "driver_realtime_factor_cpu_min": metrics["driver_realtime_factor_cpu"]
@@ -201,6 +241,7 @@ def main(output: str, quick: bool = False) -> int:
         "runs": runs,
         "driver_alone": physics,
         "driver_at_rest": at_rest,
+        "render_together_vs_apart_cam320": render_ab,
         "metrics": metrics,
         "targets": TARGETS,
         "passed": passed,
@@ -214,6 +255,11 @@ def main(output: str, quick: bool = False) -> int:
             f"(CPU time {metrics[f'render_over_physics_{name}_cpu']:.2f}x)"
             for name in CAMERA_SIZES
         )
+    )
+    print(
+        f"two 320x240 cameras per observation: {render_ab['together_ms_per_observation']:.2f} ms rendered "
+        f"together, {render_ab['apart_ms_per_observation']:.2f} ms one after the other "
+        f"({render_ab['together_over_apart']:.2f}x; medians of {render_ab['observations']} each)"
     )
     write_report(report, output)
     return 0

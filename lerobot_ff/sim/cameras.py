@@ -41,7 +41,11 @@ class CameraRenderer:
     def __init__(self, model: mujoco.MjModel, camera: str, size: Size):
         self.camera, self.size = camera, size
         self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"render-{camera}")
-        self._renderer: mujoco.Renderer = self._thread.submit(self._create, model, size).result()
+        try:
+            self._renderer: mujoco.Renderer = self._thread.submit(self._create, model, size).result()
+        except BaseException:
+            self._thread.shutdown()
+            raise
 
     @staticmethod
     def _create(model: mujoco.MjModel, size: Size) -> mujoco.Renderer:
