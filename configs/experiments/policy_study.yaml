@@ -36,13 +36,13 @@ train:                   # other lerobot-train options (--<key>=<value>, nested 
   use_policy_training_preset: false  # constant-lr preset, AdamW with warm-up and cosine decay (more successes:
   optimizer: {type: adamw, lr: 3.0e-4, weight_decay: 1.0e-4}  # docs/EXPERIMENTS.md, "Why the policies fail")
   scheduler: {type: cosine_decay_with_warmup, num_warmup_steps: 300, num_decay_steps: 8000, peak_lr: 3.0e-4, decay_lr: 3.0e-6}
-steps: 8000              # 12 epochs; the whole study takes 29 min from an empty cache on a quiet 2-core CPU
+steps: 8000              # 12 epochs
 batch_size: 16
 train_seed: 1000
 torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU
 # rollouts
 rows: [position, finite_difference, spline_velocity, spline_acceleration, ablation]
-trials: 50
+trials: 200              # per row (>= 50): 12-32 successes per row, enough for a Welch test (50 gave 3-11)
 first_seed: 0
 timeout_s: 20
 workers: 3               # processes for the recordings, trainings and rollouts

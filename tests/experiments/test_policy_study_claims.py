@@ -23,29 +23,28 @@ def rows() -> tuple[dict[str, dict], str]:
     return {s["controller"]: s for s in document["summary"]}, table_ii(document["summary"])
 
 
-# Measured by the full study of docs/EXPERIMENTS.md (50 demonstrations per dataset by an operator that
-# misjudges the cube by 1.5 mm and searches after a jam, ACT d=128 without VAE with the environment
-# state normalised, 8000 steps of batch 16 with AdamW 3e-4 and cosine decay, 50 trials per row):
-# 3 / 10 / 10 / 11 / 4 successes of 50 (baseline / FD / spline / spline+acc / ablation). The policies
-# lift the cube in 44-48 of 50 trials and mostly fail to get it into a hole with 0.5 mm a side
-# (docs/EXPERIMENTS.md, "Why the policies fail"). Before: 4 / 4 / 3 / 4 / 0 (exact operator, raw
-# environment state), 1 / 0 / 9 / 9 / 7 (exact operator, normalised state).
+# Measured by the full study of docs/EXPERIMENTS.md from an empty cache (50 demonstrations per dataset
+# by an operator that misjudges the cube by 1.5 mm and searches after a jam, ACT d=128 without VAE
+# with the environment state normalised, 8000 steps of batch 16 with AdamW 3e-4 and cosine decay,
+# 200 trials per row): 23 / 12 / 30 / 32 / 13 successes of 200 (baseline / FD / spline / spline+acc
+# / ablation). The policies mostly fail to get the cube into a hole with 0.5 mm a side
+# (docs/EXPERIMENTS.md, "Why the policies fail"). The same settings re-run with the policies of the
+# run before (its recordings differed by a few tail frames): 12 / 27 / 40 / 42 / 35.
 UNDERTRAINED = (
-    "measured: 3 / 10 / 10 / 11 / 4 successes of 50 (baseline / FD / spline / spline+acc / ablation); "
-    "the policies rarely get the cube into a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
-)
-FD_NOT_FASTER = (
-    "measured: FD 8.37 s (var 15.4, N 10) vs baseline 11.25 s (var 5.5, N 3), t -1.57, one-tailed "
-    "p 0.085; it held (p 0.008) in the previous committed run, on 4 successes per row"
+    "measured: 23 / 12 / 30 / 32 / 13 successes of 200 (baseline / FD / spline / spline+acc / ablation; "
+    "12 / 27 / 40 / 42 / 35 with the previous run's policies); the policies rarely get the cube into a "
+    "hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
 )
 ABLATION_NOT_SLOWER = (
-    "measured: ablation 8.21 s (N 4) vs baseline 11.25 s (N 3), t -2.13, one-tailed p (increase) 0.93: "
-    "faster, not slower, on a handful of successes"
+    "measured: ablation 9.84 s (var 17.0, N 13) vs baseline 9.50 s (var 2.6, N 23), t 0.28, one-tailed "
+    "p (increase) 0.39: no slower to a significant degree (with the previous run's policies 8.82 vs "
+    "12.32 s, p 0.999: faster)"
 )
 
 
-@pytest.mark.xfail(strict=True, reason=FD_NOT_FASTER)
 def test_the_finite_difference_policy_is_faster_than_the_baseline(rows):
+    """Holds: FD 7.06 s (N 12) vs baseline 9.50 s (N 23), t -3.25, one-tailed p 0.0024 (with the
+    previous run's policies 7.68 vs 12.32 s, p 0.00015; at 50 trials per row they gave p 0.085)."""
     by_row, table = rows
     p = by_row["finite_difference"]["welch_p_vs_baseline"]
     assert p is not None and p < 0.05, table
@@ -65,7 +64,7 @@ def test_every_row_succeeds_at_least_80_percent_of_its_trials(rows):
     assert all(s["success_rate"] >= 0.8 for s in by_row.values()), table
 
 
-def test_the_full_study_ran_every_row_50_times_on_one_list_of_seeds(rows):
+def test_the_full_study_ran_every_row_at_least_50_times_on_one_list_of_seeds(rows):
     by_row, table = rows
     assert list(by_row) == [
         "position",
