@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 import shutil
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +31,38 @@ from lerobot_ff.robots.ur_ff.recording import settings_of
 
 RECORD_SLACK_S = 0.5  # s of wall time record() gets beyond a demonstration's duration
 MAX_STRETCH = 2.0  # at most this many seconds of wall time per second of demonstration
+
+
+class FramesLimit(dict):
+    """``record()``'s event flags, ending its episode after ``frames`` frames. Its loop
+    (``record_loop``) reads ``exit_early`` once before each frame; this reads False ``frames`` times,
+    then True. Stands in for the keyboard listener's flags, which a non-interactive run never sets."""
+
+    def __init__(self, frames: int):
+        super().__init__(exit_early=False, rerecord_episode=False, stop_recording=False)
+        self.frames_left = frames
+
+    def __getitem__(self, key: str) -> bool:
+        if key == "exit_early" and not super().__getitem__(key):
+            if self.frames_left <= 0:
+                return True
+            self.frames_left -= 1
+        return super().__getitem__(key)
+
+
+@contextmanager
+def frames_limit(frames: int) -> Iterator[None]:
+    """Within it, ``record()`` ends its episode after ``frames`` frames, or when its wall time
+    (``episode_time_s``) runs out if that comes first, so that an episode has exactly the frames
+    asked for whatever the wall clock did; no keyboard listener is started."""
+    import lerobot.scripts.lerobot_record as lerobot_record
+
+    stock = lerobot_record.init_keyboard_listener
+    lerobot_record.init_keyboard_listener = lambda: (None, FramesLimit(frames))
+    try:
+        yield
+    finally:
+        lerobot_record.init_keyboard_listener = stock
 
 
 @dataclass(frozen=True)
@@ -168,13 +201,13 @@ def record_demonstrations(
     :data:`CONTROLLERS` whose action space is pose targets); what LeRobot prints goes to ``log``.
 
     ``record()`` paces its loop by the wall clock and ends an episode after ``episode_time_s`` of
-    wall time, so on a CPU too busy to keep up with real time an episode gets fewer frames (less
-    simulated time) than asked for. Each demonstration is therefore recorded into a dataset of its
-    own, re-recorded (up to ``attempts`` times) while it comes out short, each time with more wall
-    time (by the shortfall, at most ``MAX_STRETCH`` s per s), kept for the next ones and lowered
-    again when they come out long (a long episode is a longer tail after the completion), and the
-    parts are joined
-    by LeRobot's ``aggregate_datasets``, each part's telemetry renamed to its episode index.
+    wall time, so an episode would get a few frames more or, on a CPU too busy to keep up with real
+    time, fewer (less simulated time) than asked for. So each episode ends after its frames
+    (:func:`frames_limit`: the same demonstrations make the same dataset), and each demonstration is
+    recorded into a dataset of its own, re-recorded (up to ``attempts`` times) while it comes out
+    short, each time with more wall time (by the shortfall, at most ``MAX_STRETCH`` s per s; kept
+    for the next ones). The parts are joined by LeRobot's ``aggregate_datasets``, each part's
+    telemetry renamed to its episode index.
     Returns one ``{"seed", "frames", "frames_wanted", "attempts"}`` per demonstration."""
     import sys
 
@@ -223,11 +256,11 @@ def record_demonstrations(
                 )
                 # the loop's first frame (connecting, the first parquet write) eats into its wall time
                 config.dataset.episode_time_s = demonstration.duration_s * stretch + RECORD_SLACK_S
-                frames = record(config).meta.total_frames
+                with frames_limit(wanted):
+                    frames = record(config).meta.total_frames
                 # the wall time per simulated second this attempt needed, 10 % spare, for the next one
                 needed = stretch * 1.1 * wanted / max(frames, 1)
                 if frames >= wanted:
-                    stretch = max(1.0, min(stretch, needed))  # the CPU sped up: shorter tails again
                     break
                 stretch = min(MAX_STRETCH, needed)
             report.append(

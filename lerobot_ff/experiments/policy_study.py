@@ -187,6 +187,7 @@ class PolicyStudyConfig:
         settings = {key: getattr(self, key) for key in keys}
         if self.operator:  # only when set: earlier recordings keep their key
             settings["operator"] = dict(self.operator)
+        settings["episode_frames"] = "exact"  # not the wall clock's few more (frames_limit)
         return settings
 
     def train_settings(self, dataset: str) -> dict:

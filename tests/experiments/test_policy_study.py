@@ -194,6 +194,30 @@ def test_operator_options_reach_the_screening_and_the_recordings_and_key_the_dat
         PolicyStudyConfig(operator={"search_step_m": -0.001})
 
 
+def test_record_episodes_end_after_the_frames_asked_for():
+    """frames_limit stands in for record()'s keyboard flags: its loop reads exit_early once before
+    each frame (pinned here: LeRobot 0.6.1's names), False for the frames asked for, then True; the
+    stock listener is back afterwards. The quick preset's test checks it through record()."""
+    import inspect
+
+    import lerobot.scripts.lerobot_record as lerobot_record
+    from lerobot.utils.keyboard_input import init_keyboard_listener
+
+    from lerobot_ff.experiments.policy_demos import FramesLimit, frames_limit
+
+    assert not inspect.signature(lerobot_record.init_keyboard_listener).parameters
+    loop = inspect.getsource(lerobot_record).split("def record_loop(", 1)[1].split("\ndef ", 1)[0]
+    assert "    events: dict," in loop and 'if events["exit_early"]:' in loop  # record_loop is decorated
+    events = FramesLimit(3)
+    assert set(events) == {"exit_early", "rerecord_episode", "stop_recording"}
+    assert [events["exit_early"] for _ in range(5)] == [False, False, False, True, True]
+    assert events["stop_recording"] is False and events["rerecord_episode"] is False
+    with frames_limit(2):
+        listener, events = lerobot_record.init_keyboard_listener()
+        assert listener is None and isinstance(events, FramesLimit) and events.frames_left == 2
+    assert lerobot_record.init_keyboard_listener is init_keyboard_listener
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -250,6 +274,12 @@ def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(tmp
     assert len(info["features"]["observation.state"]["names"]) == 7
     assert info["total_episodes"] == 2
     assert len(list((datasets["position"] / "meta" / "ff_telemetry").glob("episode_*.npz"))) == 2
+    # every episode has exactly the frames asked for, whatever the wall clock did (frames_limit)
+    recorded = json.loads((datasets["position"].parent / "demonstrations.json").read_text())
+    for controller, report in recorded.items():
+        assert all(demo["frames"] == demo["frames_wanted"] for demo in report), (controller, report)
+        total = json.loads((datasets[controller] / "meta" / "info.json").read_text())["total_frames"]
+        assert total == sum(demo["frames_wanted"] for demo in report), controller
     # the joined demonstrations keep how they were recorded (the policy guard and the checkpoints need it)
     for name, mode, action_space in (
         ("position", "position", "pose"),
