@@ -42,7 +42,7 @@ train_seed: 1000
 torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU
 # rollouts
 rows: [position, finite_difference, spline_velocity, spline_acceleration, ablation]
-trials: 200              # per row (>= 50): 12-32 successes per row, enough for a Welch test (50 gave 3-11)
+trials: 200              # per row (>= 50): 17-29 successes per row, enough for a Welch test (50 gave 3-11)
 first_seed: 0
 timeout_s: 20
 workers: 3               # processes for the recordings, trainings and rollouts

@@ -24,27 +24,28 @@ def rows() -> tuple[dict[str, dict], str]:
 
 
 # Measured by the full study of docs/EXPERIMENTS.md from an empty cache (50 demonstrations per dataset
-# by an operator that misjudges the cube by 1.5 mm and searches after a jam, ACT d=128 without VAE
-# with the environment state normalised, 8000 steps of batch 16 with AdamW 3e-4 and cosine decay,
-# 200 trials per row): 23 / 12 / 30 / 32 / 13 successes of 200 (baseline / FD / spline / spline+acc
-# / ablation). The policies mostly fail to get the cube into a hole with 0.5 mm a side
-# (docs/EXPERIMENTS.md, "Why the policies fail"). The same settings re-run with the policies of the
-# run before (its recordings differed by a few tail frames): 12 / 27 / 40 / 42 / 35.
+# by an operator that misjudges the cube by 1.5 mm and searches after a jam, each with exactly its
+# frames, ACT d=128 without VAE with the environment state normalised, 8000 steps of batch 16 with
+# AdamW 3e-4 and cosine decay, 200 trials per row): 21 / 17 / 21 / 29 / 19 successes of 200
+# (baseline / FD / spline / spline+acc / ablation). The policies mostly fail to get the cube into a
+# hole with 0.5 mm a side (docs/EXPERIMENTS.md, "Why the policies fail"). Two earlier runs of the same
+# settings, whose recordings differed by a few wall-clock tail frames: 23 / 12 / 30 / 32 / 13 and
+# 12 / 27 / 40 / 42 / 35.
 UNDERTRAINED = (
-    "measured: 23 / 12 / 30 / 32 / 13 successes of 200 (baseline / FD / spline / spline+acc / ablation; "
-    "12 / 27 / 40 / 42 / 35 with the previous run's policies); the policies rarely get the cube into a "
-    "hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
+    "measured: 21 / 17 / 21 / 29 / 19 successes of 200 (baseline / FD / spline / spline+acc / ablation; "
+    "23 / 12 / 30 / 32 / 13 and 12 / 27 / 40 / 42 / 35 with two earlier sets of policies); the policies "
+    "rarely get the cube into a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
 )
 ABLATION_NOT_SLOWER = (
-    "measured: ablation 9.84 s (var 17.0, N 13) vs baseline 9.50 s (var 2.6, N 23), t 0.28, one-tailed "
-    "p (increase) 0.39: no slower to a significant degree (with the previous run's policies 8.82 vs "
-    "12.32 s, p 0.999: faster)"
+    "measured: ablation 10.35 s (var 17.3, N 19) vs baseline 9.46 s (var 4.4, N 21), t 0.84, one-tailed "
+    "p (increase) 0.20: slower on average, not significantly (two earlier sets of policies: p 0.39, and "
+    "8.82 vs 12.32 s, faster)"
 )
 
 
 def test_the_finite_difference_policy_is_faster_than_the_baseline(rows):
-    """Holds: FD 7.06 s (N 12) vs baseline 9.50 s (N 23), t -3.25, one-tailed p 0.0024 (with the
-    previous run's policies 7.68 vs 12.32 s, p 0.00015; at 50 trials per row they gave p 0.085)."""
+    """Holds: FD 7.46 s (N 17) vs baseline 9.46 s (N 21), t -2.03, one-tailed p 0.027 (two earlier sets
+    of policies: p 0.0024 and 0.00015; at 50 trials per row one missed, p 0.085)."""
     by_row, table = rows
     p = by_row["finite_difference"]["welch_p_vs_baseline"]
     assert p is not None and p < 0.05, table
