@@ -258,11 +258,10 @@ def record_demonstrations(
                 config.dataset.episode_time_s = demonstration.duration_s * stretch + RECORD_SLACK_S
                 with frames_limit(wanted):
                     frames = record(config).meta.total_frames
-                # the wall time per simulated second this attempt needed, 10 % spare, for the next one
-                needed = stretch * 1.1 * wanted / max(frames, 1)
                 if frames >= wanted:
                     break
-                stretch = min(MAX_STRETCH, needed)
+                # the wall time per simulated second this attempt needed, 10 % spare, for the next one
+                stretch = min(MAX_STRETCH, stretch * 1.1 * wanted / max(frames, 1))
             report.append(
                 {
                     "seed": demonstration.seed,

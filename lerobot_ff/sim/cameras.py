@@ -88,6 +88,8 @@ class SceneCameras:
     def render_all(self, sizes: Mapping[str, Size | None]) -> dict[str, np.ndarray]:
         """Images of the same instant from several cameras ({camera: size, None: default_size}),
         rendered in parallel: {camera: (H, W, 3) uint8}."""
+        if not sizes:  # a robot without cameras asks at every observation: no locks for nothing
+            return {}
         with self._requests:
             renderers = {camera: self._renderer(camera, size) for camera, size in sizes.items()}
             with self.lock:
