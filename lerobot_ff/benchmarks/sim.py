@@ -126,19 +126,35 @@ def physics_only(periods: int, speed_m_s: float = 0.05) -> dict:
 
 def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: int = 10) -> dict:
     """ms per observation of the front and wrist cameras rendered together (``render_all``, in
-    parallel) and one after the other (``render`` each: the baseline), in alternating blocks of
-    ``observations`` on one driver, the physics advanced one frame period before each."""
+    parallel) and one after the other (``render`` each: the baseline), and together into offscreen
+    buffers of the scene's ``offwidth`` x ``offheight`` instead of their images' size (the
+    other baseline: how the renderers were made before), in alternating blocks of ``observations``
+    on one driver, the physics advanced one frame period before each."""
     import numpy as np
 
+    from lerobot_ff.sim.cameras import CameraRenderer
     from lerobot_ff.sim.driver import MujocoDriver
 
     driver = MujocoDriver(camera_size=size)
     driver.connect()
     cameras = {"front": None, "wrist": None}
     frame_periods = round(1.0 / (ACTION_FPS * driver.period_s))
+    driver.render_all(cameras)  # sets the scene's render quality before the renderers below are made
+    scene_buffer = (driver.model.vis.global_.offwidth, driver.model.vis.global_.offheight)
+    in_scene_buffers = [
+        CameraRenderer(driver.model, camera, size, buffer_size=scene_buffer) for camera in cameras
+    ]
+
+    def together_in_scene_buffers() -> list:
+        with driver.lock:
+            for renderer in in_scene_buffers:
+                renderer.update_scene(driver.data)
+        return [image.result() for image in [renderer.start_render() for renderer in in_scene_buffers]]
+
     ways = {
         "together": lambda: driver.render_all(cameras),
         "apart": lambda: [driver.render(camera) for camera in cameras],
+        "together_scene_buffer": together_in_scene_buffers,
     }
     times: dict[str, list[float]] = {way: [] for way in ways}
     try:
@@ -153,9 +169,15 @@ def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: i
                     render()
                     times[way].append(time.perf_counter() - began)
     finally:
+        for renderer in in_scene_buffers:
+            renderer.close()
         driver.disconnect()
     result = {f"{way}_ms_per_observation": float(np.median(t)) * 1e3 for way, t in times.items()}
     result["together_over_apart"] = result["together_ms_per_observation"] / result["apart_ms_per_observation"]
+    result["scene_buffer_px"] = list(scene_buffer)
+    result["own_buffer_over_scene_buffer"] = (
+        result["together_ms_per_observation"] / result["together_scene_buffer_ms_per_observation"]
+    )
     result["observations"] = observations * blocks
     return result
 
@@ -218,6 +240,7 @@ def main(output: str, quick: bool = False) -> int:
             2 * render_cpu_ms * 1e3 / (physics["cpu_us_per_period"] * periods_per_frame)
         )
     metrics["render_together_over_apart_cam320"] = render_ab["together_over_apart"]
+    metrics["render_own_buffer_over_scene_buffer_cam320"] = render_ab["own_buffer_over_scene_buffer"]
     passed = {
         "realtime_factor_nocam_min": metrics["realtime_factor_nocam"] >= TARGETS["realtime_factor_nocam_min"],
         "driver_realtime_factor_cpu_min": metrics["driver_realtime_factor_cpu"]
@@ -259,7 +282,9 @@ def main(output: str, quick: bool = False) -> int:
     print(
         f"two 320x240 cameras per observation: {render_ab['together_ms_per_observation']:.2f} ms rendered "
         f"together, {render_ab['apart_ms_per_observation']:.2f} ms one after the other "
-        f"({render_ab['together_over_apart']:.2f}x; medians of {render_ab['observations']} each)"
+        f"({render_ab['together_over_apart']:.2f}x), {render_ab['together_scene_buffer_ms_per_observation']:.2f} ms "
+        f"together in {render_ab['scene_buffer_px'][0]}x{render_ab['scene_buffer_px'][1]} buffers "
+        f"(own buffers {render_ab['own_buffer_over_scene_buffer']:.2f}x; medians of {render_ab['observations']} each)"
     )
     write_report(report, output)
     return 0

@@ -1,9 +1,11 @@
 """Camera images of the simulated scene: MuJoCo offscreen renderers, one per camera and image size.
 
-Shadows and reflections are off: with software EGL they cost most of a frame. Round geoms are
-tessellated coarsely (:data:`TESSELLATION`: 12 slices, 6 stacks, one quad per face instead of
-MuJoCo's 28 / 16 / 4): a frame of this scene then costs half the CPU time (320 x 240: 1.4 instead
-of 2.8 ms under software EGL) and the cube, the hole and the arm stay as readable.
+Shadows and reflections are off: with software EGL they cost most of a frame. Each renderer's
+offscreen buffer is the size of its images, not the scene's largest (``offwidth`` x
+``offheight``). Round geoms are tessellated coarsely (:data:`TESSELLATION`: 12 slices, 6 stacks,
+one quad per face instead of MuJoCo's 28 / 16 / 4): a frame of this scene then costs half the CPU
+time (320 x 240: 1.4 instead of 2.8 ms under software EGL) and the cube, the hole and the arm stay
+as readable.
 
 The cameras of one observation render in parallel (:meth:`SceneCameras.render_all`): their scenes
 are copied together under the driver's lock (one instant for all; ``update_scene`` is CPU work
@@ -36,20 +38,36 @@ Size = tuple[int, int]  # (width, height) px
 
 
 class CameraRenderer:
-    """One camera's offscreen renderer at one size, owned by a thread of its own (its GL context's)."""
+    """One camera's offscreen renderer at one size, owned by a thread of its own (its GL context's).
 
-    def __init__(self, model: mujoco.MjModel, camera: str, size: Size):
+    ``buffer_size`` (width, height) px of its offscreen buffer, at least ``size``; None: ``size``."""
+
+    def __init__(self, model: mujoco.MjModel, camera: str, size: Size, buffer_size: Size | None = None):
         self.camera, self.size = camera, size
+        buffer_size = buffer_size or size
+        if buffer_size[0] < size[0] or buffer_size[1] < size[1]:
+            raise ValueError(f"buffer {buffer_size} px is smaller than the image {size} px")
         self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"render-{camera}")
         try:
-            self._renderer: mujoco.Renderer = self._thread.submit(self._create, model, size).result()
+            self._renderer: mujoco.Renderer = self._thread.submit(
+                self._create, model, size, buffer_size
+            ).result()
         except BaseException:
             self._thread.shutdown()
             raise
 
     @staticmethod
-    def _create(model: mujoco.MjModel, size: Size) -> mujoco.Renderer:
-        renderer = mujoco.Renderer(model, height=size[1], width=size[0])
+    def _create(model: mujoco.MjModel, size: Size, buffer_size: Size) -> mujoco.Renderer:
+        # The context's offscreen buffer takes the model's offwidth x offheight (the scene's 640 x 480)
+        # when it is created; one of the image's own size makes a 320 x 240 frame cheaper under
+        # software EGL (it no longer clears a buffer of 4x the image's pixels; bench sim measures it).
+        vis = model.vis.global_
+        shared = vis.offwidth, vis.offheight
+        vis.offwidth, vis.offheight = buffer_size
+        try:
+            renderer = mujoco.Renderer(model, height=size[1], width=size[0])
+        finally:
+            vis.offwidth, vis.offheight = shared
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
             renderer.scene.flags[flag] = False
         return renderer
@@ -114,8 +132,6 @@ class SceneCameras:
         width, height = int(size[0]), int(size[1])
         key = (camera, width, height)
         if key not in self._renderers:
-            vis = self.model.vis.global_
-            vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
             for name, value in TESSELLATION.items():
                 setattr(self.model.vis.quality, name, value)
             self._renderers[key] = CameraRenderer(self.model, camera, (width, height))

@@ -18,6 +18,7 @@ METRICS = (
     "lockstep_over_driver",
     "render_over_physics_cam320",
     "render_together_over_apart_cam320",
+    "render_own_buffer_over_scene_buffer_cam320",
 )
 
 
@@ -34,6 +35,10 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
         assert report["runs"][name]["frames"] == 60  # 1 s at 30 fps, two cameras
         assert report["runs"][name]["camera_size"] == size
     assert report["driver_alone"]["periods"] == 1000
+    assert report["render_together_vs_apart_cam320"]["scene_buffer_px"] == [
+        640,
+        480,
+    ]  # the baseline's buffers
     assert (
         set(report["passed"])
         == set(report["targets"])
@@ -44,3 +49,4 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
     )
     table = capsys.readouterr().out
     assert "RTF" in table and "nocam" in table and "driver alone" in table and "renders over physics" in table
+    assert "together in 640x480 buffers" in table

@@ -220,6 +220,28 @@ def test_cameras_render_together_from_any_thread_and_release_their_threads():
     assert not any(t.name.startswith("render-") for t in threading.enumerate())
 
 
+def test_each_renderer_draws_into_a_buffer_of_its_own_image_size():
+    """A 320 x 240 camera does not clear and read a 640 x 480 buffer (the scene's offwidth x
+    offheight), a size beyond the scene's renders too, and the model keeps its own settings."""
+    from lerobot_ff.sim.cameras import CameraRenderer
+
+    d = MujocoDriver(camera_size=(320, 240))
+    d.connect()
+    try:
+        scene_buffer = (d.model.vis.global_.offwidth, d.model.vis.global_.offheight)
+        assert scene_buffer == (640, 480)
+        assert d.render("wrist", size=(800, 600)).shape == (600, 800, 3)
+        d.render("front")
+        for (camera, width, height), renderer in d.cameras._renderers.items():
+            context = renderer._renderer._mjr_context
+            assert (context.offWidth, context.offHeight) == (width, height), camera
+        assert (d.model.vis.global_.offwidth, d.model.vis.global_.offheight) == scene_buffer
+        with pytest.raises(ValueError, match="smaller than the image"):
+            CameraRenderer(d.model, "front", (320, 240), buffer_size=(320, 200))
+    finally:
+        d.disconnect()
+
+
 def test_the_coarse_tessellation_keeps_the_cube_readable_in_both_cameras():
     """Cheap rendering (TESSELLATION) must not cost the task's content: the red cube is seen by the
     front and the wrist camera at 320 x 240, and the renderer really uses the coarse settings."""
