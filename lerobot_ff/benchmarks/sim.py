@@ -13,7 +13,8 @@ machine do not inflate. A driver-only run (``MujocoDriver`` alone: read the stat
 ratio was first measured) is the baseline: its real-time factor per
 CPU second of its thread (target >= 10x), the lock-step stack's cost over it per control period
 (``lockstep_over_driver``), and the cameras' render time per frame period against the physics of
-one frame period (``render_over_physics``). The cameras of an observation render in parallel;
+one frame period (``render_over_physics``) and against the whole lock-step simulation of a frame
+period without cameras (``render_over_lockstep``). The cameras of an observation render in parallel;
 its baseline, the same two cameras rendered one after the other, is measured in alternating blocks
 on one driver (``render_together_over_apart``).
 """
@@ -235,6 +236,10 @@ def main(output: str, quick: bool = False) -> int:
         metrics[f"observation_ms_per_frame_{name}"] = per_frame_ms
         # two cameras' renders per frame period against the driver's physics of that frame period
         metrics[f"render_over_physics_{name}"] = 2 * per_frame_ms * 1e3 / (driver_us * periods_per_frame)
+        # ... and against the whole lock-step simulation of a frame without cameras (robot, operator, driver)
+        metrics[f"render_over_lockstep_{name}"] = (
+            2 * per_frame_ms * 1e3 / (runs["nocam"]["wall_us_per_control_period"] * periods_per_frame)
+        )
         render_cpu_ms = runs[name]["observation_cpu_ms_per_frame"]
         metrics[f"render_over_physics_{name}_cpu"] = (
             2 * render_cpu_ms * 1e3 / (physics["cpu_us_per_period"] * periods_per_frame)
@@ -275,7 +280,8 @@ def main(output: str, quick: bool = False) -> int:
         f"(CPU time {metrics['lockstep_over_driver_cpu']:.2f}x); "
         + ", ".join(
             f"{name} renders over physics {metrics[f'render_over_physics_{name}']:.2f}x "
-            f"(CPU time {metrics[f'render_over_physics_{name}_cpu']:.2f}x)"
+            f"(CPU time {metrics[f'render_over_physics_{name}_cpu']:.2f}x; "
+            f"over the lock-step frame {metrics[f'render_over_lockstep_{name}']:.2f}x)"
             for name in CAMERA_SIZES
         )
     )

@@ -17,6 +17,7 @@ METRICS = (
     "driver_realtime_factor_cpu",
     "lockstep_over_driver",
     "render_over_physics_cam320",
+    "render_over_lockstep_cam320",
     "render_together_over_apart_cam320",
     "render_own_buffer_over_scene_buffer_cam320",
 )
