@@ -9,14 +9,18 @@ of simulated time (``get_observation``) at 640 x 480 and at 320 x 240. The real-
 simulated time over wall-clock time; the ``_cpu`` variants divide by this process's CPU time
 instead (all its threads, the software renderer's included), which other processes on a shared
 machine do not inflate. A driver-only run (``MujocoDriver`` alone: read the state, command a
-5 cm/s twist, step the physics, as the control loop calls it; also at rest, no command, how the
-ratio was first measured) is the baseline: its real-time factor per
-CPU second of its thread (target >= 10x), the lock-step stack's cost over it per control period
-(``lockstep_over_driver``), and the cameras' render time per frame period against the physics of
-one frame period (``render_over_physics``) and against the whole lock-step simulation of a frame
-period without cameras (``render_over_lockstep``). The cameras of an observation render in parallel;
-its baseline, the same two cameras rendered one after the other, is measured in alternating blocks
-on one driver (``render_together_over_apart``).
+5 cm/s twist, step the physics, as the control loop calls it) is the baseline: its real-time
+factor per CPU second of its thread (target >= 10x); the lock-step stack's cost over it per control
+period (``lockstep_over_driver``; also over the driver at rest, no command, how the ratio was
+first measured), from alternating blocks of the stack and the driver (:func:`stack_vs_driver`);
+and the cameras' render time per observation against the physics of one frame period timed
+before each observation (``render_over_physics``), and against the whole lock-step simulation of
+a frame period without cameras (``render_over_lockstep``). The cameras of an observation render in
+parallel; its baselines, the same two cameras rendered one after the other and the two rendered
+together into buffers of the scene's ``offwidth`` x ``offheight`` (how they were made before), are
+measured in alternating blocks on one driver (``render_together_over_apart``,
+``render_own_buffer_over_scene_buffer``). This machine's speed moves by up to 3x within minutes,
+so every ratio is taken between measurements made side by side.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from lerobot_ff.benchmarks.report import machine_info, write_report
 ACTION_FPS = 30.0
 CAMERA_SIZES = {"cam": (640, 480), "cam320": (320, 240)}  # px, width x height
 TARGETS = {"realtime_factor_nocam_min": 10.0, "driver_realtime_factor_cpu_min": 10.0}
+DRIVER_SPEED_M_S = 0.05  # the driver-alone baseline's TCP speed
 
 
 def make_devices(camera_size: tuple[int, int] | None, seed: int):
@@ -96,23 +101,34 @@ def run_task(sim_seconds: float, camera_size: tuple[int, int] | None, seed: int 
     }
 
 
-def physics_only(periods: int, speed_m_s: float = 0.05) -> dict:
-    """us per control period of the driver alone (state read, speedL by IK servo, physics, task
-    monitor) moving at ``speed_m_s`` (0: at rest, no command); wall-clock and this thread's CPU time."""
+def drive(driver, periods: int, twist) -> None:
+    """Step ``driver`` alone for ``periods`` control periods as the control loop calls it: read the
+    state and command ``twist`` (6,) [m/s; rad/s] by speedL each period (None: at rest, nothing
+    read or commanded)."""
+    for _ in range(periods):
+        period_start = driver.init_period()
+        if twist is not None:
+            driver.read_state()
+            driver.command_twist(twist, 1.0, driver.period_s)
+        driver.wait_period(period_start)
+
+
+def along_x(speed_m_s: float):
+    """The twist (6,) [m/s; rad/s] of a TCP moving at ``speed_m_s`` along the base's x axis."""
     import numpy as np
 
+    return np.array([speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def physics_only(periods: int, speed_m_s: float = DRIVER_SPEED_M_S) -> dict:
+    """us per control period of the driver alone (state read, speedL by IK servo, physics, task
+    monitor) moving at ``speed_m_s`` (0: at rest, no command); wall-clock and this thread's CPU time."""
     from lerobot_ff.sim.driver import MujocoDriver
 
     driver = MujocoDriver(camera_size=None)
     driver.connect()
-    twist = np.array([speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0])  # m/s, rad/s
     start, start_cpu = time.perf_counter(), time.thread_time()
-    for _ in range(periods):
-        period_start = driver.init_period()
-        if speed_m_s:
-            driver.read_state()
-            driver.command_twist(twist, 1.0, driver.period_s)
-        driver.wait_period(period_start)
+    drive(driver, periods, along_x(speed_m_s) if speed_m_s else None)
     wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
     driver.disconnect()
     return {
@@ -125,12 +141,62 @@ def physics_only(periods: int, speed_m_s: float = 0.05) -> dict:
     }
 
 
+def stack_vs_driver(blocks: int, actions_per_block: int, seed: int = 0) -> dict:
+    """us per control period of the lock-step stack without cameras (``ur_ff`` + ``ff_scripted``, as
+    :func:`run_task` runs them) and of the driver alone, moving at 5 cm/s (the direction reversed
+    every block, so it stays in reach) and at rest, in alternating blocks of the same simulated
+    time: this machine's speed swings by more than the ratio's changes within a minute, so each
+    ratio is taken between neighbouring blocks (medians over the blocks)."""
+    import numpy as np
+
+    from lerobot_ff.sim.driver import MujocoDriver
+
+    robot, teleop = make_devices(None, seed)
+    driver = MujocoDriver(camera_size=None)
+    driver.connect()
+    periods = round(actions_per_block / (ACTION_FPS * driver.period_s))
+    per_period: dict[str, list[float]] = {"stack": [], "driver": [], "driver_at_rest": []}
+
+    def stack() -> None:
+        for _ in range(actions_per_block):
+            robot.get_observation()
+            robot.send_action(teleop.get_action())
+            if robot.driver.task_state()["success"]:
+                robot.driver.reset_scene(None)
+                robot.loop.reset()
+
+    try:
+        for block in range(blocks):
+            simulated = robot.driver.now()
+            began = time.perf_counter()
+            stack()
+            stack_periods = (robot.driver.now() - simulated) / robot.driver.period_s
+            per_period["stack"].append((time.perf_counter() - began) / stack_periods * 1e6)
+            moving = along_x(DRIVER_SPEED_M_S if block % 2 == 0 else -DRIVER_SPEED_M_S)
+            for way, twist in (("driver", moving), ("driver_at_rest", None)):
+                began = time.perf_counter()
+                drive(driver, periods, twist)
+                per_period[way].append((time.perf_counter() - began) / periods * 1e6)
+    finally:
+        robot.disconnect()
+        teleop.disconnect()
+        driver.disconnect()
+    stack_us = np.array(per_period["stack"])
+    result = {f"{way}_us_per_control_period": float(np.median(t)) for way, t in per_period.items()}
+    result["stack_over_driver"] = float(np.median(stack_us / np.array(per_period["driver"])))
+    result["stack_over_driver_at_rest"] = float(np.median(stack_us / np.array(per_period["driver_at_rest"])))
+    result["blocks"], result["periods_per_block"] = blocks, periods
+    return result
+
+
 def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: int = 10) -> dict:
     """ms per observation of the front and wrist cameras rendered together (``render_all``, in
-    parallel) and one after the other (``render`` each: the baseline), and together into offscreen
-    buffers of the scene's ``offwidth`` x ``offheight`` instead of their images' size (the
-    other baseline: how the renderers were made before), in alternating blocks of ``observations``
-    on one driver, the physics advanced one frame period before each."""
+    parallel) and one after the other (``render`` each: the baseline), and, where the scene's
+    ``offwidth`` x ``offheight`` is larger than ``size``, together into buffers of that size instead
+    of their images' (the other baseline: how the renderers were made before), in alternating
+    blocks of ``observations`` on one driver. Before each observation the driver moves one frame
+    period at 5 cm/s (the direction reversed every block), timed: the physics of a frame, measured
+    beside the renders it is compared with (``together_over_physics``)."""
     import numpy as np
 
     from lerobot_ff.sim.cameras import CameraRenderer
@@ -142,9 +208,11 @@ def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: i
     frame_periods = round(1.0 / (ACTION_FPS * driver.period_s))
     driver.render_all(cameras)  # sets the scene's render quality before the renderers below are made
     scene_buffer = (driver.model.vis.global_.offwidth, driver.model.vis.global_.offheight)
-    in_scene_buffers = [
-        CameraRenderer(driver.model, camera, size, buffer_size=scene_buffer) for camera in cameras
-    ]
+    in_scene_buffers = []
+    if tuple(scene_buffer) != tuple(size):
+        in_scene_buffers = [
+            CameraRenderer(driver.model, camera, size, buffer_size=scene_buffer) for camera in cameras
+        ]
 
     def together_in_scene_buffers() -> list:
         with driver.lock:
@@ -155,17 +223,21 @@ def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: i
     ways = {
         "together": lambda: driver.render_all(cameras),
         "apart": lambda: [driver.render(camera) for camera in cameras],
-        "together_scene_buffer": together_in_scene_buffers,
     }
+    if in_scene_buffers:
+        ways["together_scene_buffer"] = together_in_scene_buffers
     times: dict[str, list[float]] = {way: [] for way in ways}
+    physics: list[float] = []
     try:
         for render in ways.values():
             render()  # the renderers' GL contexts are made on the first render
-        for _ in range(blocks):
+        for block in range(blocks):
+            twist = along_x(DRIVER_SPEED_M_S if block % 2 == 0 else -DRIVER_SPEED_M_S)
             for way, render in ways.items():
                 for _ in range(observations):
-                    for _ in range(frame_periods):
-                        driver.wait_period(driver.init_period())
+                    began = time.perf_counter()
+                    drive(driver, frame_periods, twist)
+                    physics.append(time.perf_counter() - began)
                     began = time.perf_counter()
                     render()
                     times[way].append(time.perf_counter() - began)
@@ -174,11 +246,14 @@ def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: i
             renderer.close()
         driver.disconnect()
     result = {f"{way}_ms_per_observation": float(np.median(t)) * 1e3 for way, t in times.items()}
+    result["physics_ms_per_frame"] = float(np.median(physics)) * 1e3
+    result["together_over_physics"] = result["together_ms_per_observation"] / result["physics_ms_per_frame"]
     result["together_over_apart"] = result["together_ms_per_observation"] / result["apart_ms_per_observation"]
     result["scene_buffer_px"] = list(scene_buffer)
-    result["own_buffer_over_scene_buffer"] = (
-        result["together_ms_per_observation"] / result["together_scene_buffer_ms_per_observation"]
-    )
+    if in_scene_buffers:
+        result["own_buffer_over_scene_buffer"] = (
+            result["together_ms_per_observation"] / result["together_scene_buffer_ms_per_observation"]
+        )
     result["observations"] = observations * blocks
     return result
 
@@ -206,27 +281,29 @@ def main(output: str, quick: bool = False) -> int:
     """Run the benchmark, print its table and write the JSON report to ``output``."""
     nocam_s, cam_s, physics_periods = (2.0, 1.0, 1000) if quick else (60.0, 20.0, 20000)
     physics = physics_only(physics_periods)
-    at_rest = physics_only(physics_periods, speed_m_s=0.0)  # how issue 10 measured the driver before
-    render_ab = render_together_vs_apart(CAMERA_SIZES["cam320"], 5 if quick else 30)
+    interleaved = stack_vs_driver(blocks=2 if quick else 20, actions_per_block=15 if quick else 90)
+    render_ab = {
+        name: render_together_vs_apart(size, 5 if quick else 30) for name, size in CAMERA_SIZES.items()
+    }
     runs = {"nocam": run_task(nocam_s, camera_size=None)}
     for name, size in CAMERA_SIZES.items():
         runs[name] = run_task(cam_s, camera_size=size)
-    driver_us = physics["us_per_period"]
     periods_per_frame = 1.0 / (ACTION_FPS * 0.002)
     metrics = {
         "realtime_factor_nocam": runs["nocam"]["realtime_factor"],
         "realtime_factor_nocam_cpu": runs["nocam"]["realtime_factor_cpu"],
         "wall_us_per_control_period_nocam": runs["nocam"]["wall_us_per_control_period"],
-        "driver_us_per_control_period": driver_us,
+        "driver_us_per_control_period": physics["us_per_period"],
         "driver_realtime_factor_cpu": physics["realtime_factor_cpu"],
-        "lockstep_over_driver": runs["nocam"]["wall_us_per_control_period"] / driver_us,
-        "driver_at_rest_us_per_control_period": at_rest["us_per_period"],
-        "lockstep_over_driver_at_rest": runs["nocam"]["wall_us_per_control_period"]
-        / at_rest["us_per_period"],
-        # the same ratio in CPU time (this process's over the driver thread's): what load elsewhere does not move
-        "lockstep_over_driver_cpu": runs["nocam"]["cpu_s"]
-        / runs["nocam"]["control_periods"]
-        / (physics["cpu_us_per_period"] * 1e-6),
+        # the stack over the driver from alternating blocks (stack_vs_driver), not from the runs above:
+        # this machine's speed moves between them by more than the ratio does
+        "stack_us_per_control_period_interleaved": interleaved["stack_us_per_control_period"],
+        "driver_us_per_control_period_interleaved": interleaved["driver_us_per_control_period"],
+        "driver_at_rest_us_per_control_period_interleaved": interleaved[
+            "driver_at_rest_us_per_control_period"
+        ],
+        "lockstep_over_driver": interleaved["stack_over_driver"],
+        "lockstep_over_driver_at_rest": interleaved["stack_over_driver_at_rest"],
         "trials_succeeded_nocam": runs["nocam"]["trials_succeeded"],
     }
     for name in CAMERA_SIZES:
@@ -234,18 +311,16 @@ def main(output: str, quick: bool = False) -> int:
         metrics[f"realtime_factor_{name}"] = runs[name]["realtime_factor"]
         metrics[f"realtime_factor_{name}_cpu"] = runs[name]["realtime_factor_cpu"]
         metrics[f"observation_ms_per_frame_{name}"] = per_frame_ms
-        # two cameras' renders per frame period against the driver's physics of that frame period
-        metrics[f"render_over_physics_{name}"] = 2 * per_frame_ms * 1e3 / (driver_us * periods_per_frame)
+        # two cameras' renders per frame against the driver's physics of that frame, timed beside them
+        metrics[f"render_over_physics_{name}"] = render_ab[name]["together_over_physics"]
         # ... and against the whole lock-step simulation of a frame without cameras (robot, operator, driver)
         metrics[f"render_over_lockstep_{name}"] = (
             2 * per_frame_ms * 1e3 / (runs["nocam"]["wall_us_per_control_period"] * periods_per_frame)
         )
-        render_cpu_ms = runs[name]["observation_cpu_ms_per_frame"]
-        metrics[f"render_over_physics_{name}_cpu"] = (
-            2 * render_cpu_ms * 1e3 / (physics["cpu_us_per_period"] * periods_per_frame)
-        )
-    metrics["render_together_over_apart_cam320"] = render_ab["together_over_apart"]
-    metrics["render_own_buffer_over_scene_buffer_cam320"] = render_ab["own_buffer_over_scene_buffer"]
+        metrics[f"render_together_over_apart_{name}"] = render_ab[name]["together_over_apart"]
+    metrics["render_own_buffer_over_scene_buffer_cam320"] = render_ab["cam320"][
+        "own_buffer_over_scene_buffer"
+    ]
     passed = {
         "realtime_factor_nocam_min": metrics["realtime_factor_nocam"] >= TARGETS["realtime_factor_nocam_min"],
         "driver_realtime_factor_cpu_min": metrics["driver_realtime_factor_cpu"]
@@ -262,35 +337,40 @@ def main(output: str, quick: bool = False) -> int:
             "reference_mode": "finite_difference",
             "operator": "ff_scripted at 30 Hz",
             "stiffness_translation_n_per_m": 500.0,
-            "render": "MuJoCo offscreen (MUJOCO_GL=egl), shadows and reflections off",
+            "driver_speed_m_s": DRIVER_SPEED_M_S,
+            "render": "MuJoCo offscreen (MUJOCO_GL=egl), shadows and reflections off, buffers of the image size",
         },
         "note": "shared machine: other processes compete for the CPUs, so the wall-clock factors are pessimistic",
         "machine": machine_info(),
         "runs": runs,
         "driver_alone": physics,
-        "driver_at_rest": at_rest,
-        "render_together_vs_apart_cam320": render_ab,
+        "stack_vs_driver": interleaved,
+        "render_together_vs_apart": render_ab,
         "metrics": metrics,
         "targets": TARGETS,
         "passed": passed,
     }
     print_table(runs, physics, passed)
     print(
-        f"lock-step stack over the driver alone: {metrics['lockstep_over_driver']:.2f}x per control period "
-        f"(CPU time {metrics['lockstep_over_driver_cpu']:.2f}x); "
-        + ", ".join(
-            f"{name} renders over physics {metrics[f'render_over_physics_{name}']:.2f}x "
-            f"(CPU time {metrics[f'render_over_physics_{name}_cpu']:.2f}x; "
-            f"over the lock-step frame {metrics[f'render_over_lockstep_{name}']:.2f}x)"
-            for name in CAMERA_SIZES
+        f"lock-step stack over the driver alone (alternating blocks): {metrics['lockstep_over_driver']:.2f}x "
+        f"per control period ({interleaved['stack_us_per_control_period']:.1f} vs "
+        f"{interleaved['driver_us_per_control_period']:.1f} us; over the driver at rest "
+        f"{metrics['lockstep_over_driver_at_rest']:.2f}x)"
+    )
+    for name, ab in render_ab.items():
+        in_scene_buffers = (
+            f", {ab['together_scene_buffer_ms_per_observation']:.2f} ms together in "
+            f"{ab['scene_buffer_px'][0]}x{ab['scene_buffer_px'][1]} buffers "
+            f"(own buffers {ab['own_buffer_over_scene_buffer']:.2f}x)"
+            if "own_buffer_over_scene_buffer" in ab
+            else ""
         )
-    )
-    print(
-        f"two 320x240 cameras per observation: {render_ab['together_ms_per_observation']:.2f} ms rendered "
-        f"together, {render_ab['apart_ms_per_observation']:.2f} ms one after the other "
-        f"({render_ab['together_over_apart']:.2f}x), {render_ab['together_scene_buffer_ms_per_observation']:.2f} ms "
-        f"together in {render_ab['scene_buffer_px'][0]}x{render_ab['scene_buffer_px'][1]} buffers "
-        f"(own buffers {render_ab['own_buffer_over_scene_buffer']:.2f}x; medians of {render_ab['observations']} each)"
-    )
+        print(
+            f"{name}: two cameras per observation {ab['together_ms_per_observation']:.2f} ms rendered together, "
+            f"{ab['apart_ms_per_observation']:.2f} ms one after the other ({ab['together_over_apart']:.2f}x)"
+            f"{in_scene_buffers}; the physics of a frame {ab['physics_ms_per_frame']:.2f} ms: renders over "
+            f"physics {ab['together_over_physics']:.2f}x, over the lock-step frame "
+            f"{metrics[f'render_over_lockstep_{name}']:.2f}x (medians of {ab['observations']} each)"
+        )
     write_report(report, output)
     return 0

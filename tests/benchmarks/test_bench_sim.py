@@ -36,10 +36,12 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
         assert report["runs"][name]["frames"] == 60  # 1 s at 30 fps, two cameras
         assert report["runs"][name]["camera_size"] == size
     assert report["driver_alone"]["periods"] == 1000
-    assert report["render_together_vs_apart_cam320"]["scene_buffer_px"] == [
-        640,
-        480,
-    ]  # the baseline's buffers
+    ab = report["render_together_vs_apart"]
+    assert ab["cam320"]["scene_buffer_px"] == [640, 480]  # the baseline's buffers
+    assert "own_buffer_over_scene_buffer" not in ab["cam"]  # at 640 x 480 the buffers are the same
+    interleaved = report["stack_vs_driver"]
+    assert interleaved["blocks"] == 2 and interleaved["periods_per_block"] == 250  # 15 actions at 30 fps
+    assert metrics["lockstep_over_driver"] > 1.0  # the stack does the driver's work, and more
     assert (
         set(report["passed"])
         == set(report["targets"])
@@ -50,4 +52,4 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
     )
     table = capsys.readouterr().out
     assert "RTF" in table and "nocam" in table and "driver alone" in table and "renders over physics" in table
-    assert "together in 640x480 buffers" in table
+    assert "together in 640x480 buffers" in table and "alternating blocks" in table
