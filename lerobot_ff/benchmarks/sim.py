@@ -20,7 +20,8 @@ parallel; its baselines, the same two cameras rendered one after the other and t
 together into buffers of the scene's ``offwidth`` x ``offheight`` (how they were made before), are
 measured in alternating blocks on one driver (``render_together_over_apart``,
 ``render_own_buffer_over_scene_buffer``). This machine's speed moves by up to 3x within minutes,
-so every ratio is taken between measurements made side by side.
+so these ratios are taken between measurements made side by side; ``render_over_lockstep`` alone
+divides the runs' own numbers, seconds apart.
 """
 
 from __future__ import annotations
@@ -58,26 +59,34 @@ def make_devices(camera_size: tuple[int, int] | None, seed: int):
     return robot, teleop
 
 
+def operate(robot, teleop, actions: int) -> tuple[int, float, float]:
+    """``actions`` frames of the task: observe (renders the cameras, if any), act, and reset the
+    scene after each success. Returns (successes, wall s, CPU s of all threads spent observing)."""
+    driver = robot.driver
+    successes = 0
+    observe_s = observe_cpu_s = 0.0
+    for _ in range(actions):
+        before, before_cpu = time.perf_counter(), time.process_time()
+        robot.get_observation()
+        observe_s += time.perf_counter() - before
+        observe_cpu_s += time.process_time() - before_cpu
+        robot.send_action(teleop.get_action())
+        if driver.task_state()["success"]:
+            successes += 1
+            driver.reset_scene(None)
+            robot.loop.reset()
+    return successes, observe_s, observe_cpu_s
+
+
 def run_task(sim_seconds: float, camera_size: tuple[int, int] | None, seed: int = 0) -> dict:
     """Operate the task for ``sim_seconds`` of simulated time; wall and CPU time of the whole loop."""
     cameras = camera_size is not None
     robot, teleop = make_devices(camera_size, seed)
     driver = robot.driver
-    successes = 0
-    render_s = render_cpu_s = 0.0
     actions = round(sim_seconds * ACTION_FPS)
     try:
         start_sim, start_wall, start_cpu = driver.now(), time.perf_counter(), time.process_time()
-        for _ in range(actions):
-            before, before_cpu = time.perf_counter(), time.process_time()
-            robot.get_observation()  # renders the cameras, if any
-            render_s += time.perf_counter() - before
-            render_cpu_s += time.process_time() - before_cpu
-            robot.send_action(teleop.get_action())
-            if driver.task_state()["success"]:
-                successes += 1
-                driver.reset_scene(None)
-                robot.loop.reset()
+        successes, render_s, render_cpu_s = operate(robot, teleop, actions)
         wall, cpu = time.perf_counter() - start_wall, time.process_time() - start_cpu
         simulated = driver.now() - start_sim
     finally:
@@ -120,6 +129,12 @@ def along_x(speed_m_s: float):
     return np.array([speed_m_s, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
+def back_and_forth(block: int):
+    """The driver-alone baseline's twist in the ``block``-th of alternating blocks: along +x, then
+    -x, so that the TCP stays in reach however many blocks run."""
+    return along_x(DRIVER_SPEED_M_S if block % 2 == 0 else -DRIVER_SPEED_M_S)
+
+
 def physics_only(periods: int, speed_m_s: float = DRIVER_SPEED_M_S) -> dict:
     """us per control period of the driver alone (state read, speedL by IK servo, physics, task
     monitor) moving at ``speed_m_s`` (0: at rest, no command); wall-clock and this thread's CPU time."""
@@ -157,23 +172,14 @@ def stack_vs_driver(blocks: int, actions_per_block: int, seed: int = 0) -> dict:
     periods = round(actions_per_block / (ACTION_FPS * driver.period_s))
     per_period: dict[str, list[float]] = {"stack": [], "driver": [], "driver_at_rest": []}
 
-    def stack() -> None:
-        for _ in range(actions_per_block):
-            robot.get_observation()
-            robot.send_action(teleop.get_action())
-            if robot.driver.task_state()["success"]:
-                robot.driver.reset_scene(None)
-                robot.loop.reset()
-
     try:
         for block in range(blocks):
             simulated = robot.driver.now()
             began = time.perf_counter()
-            stack()
+            operate(robot, teleop, actions_per_block)
             stack_periods = (robot.driver.now() - simulated) / robot.driver.period_s
             per_period["stack"].append((time.perf_counter() - began) / stack_periods * 1e6)
-            moving = along_x(DRIVER_SPEED_M_S if block % 2 == 0 else -DRIVER_SPEED_M_S)
-            for way, twist in (("driver", moving), ("driver_at_rest", None)):
+            for way, twist in (("driver", back_and_forth(block)), ("driver_at_rest", None)):
                 began = time.perf_counter()
                 drive(driver, periods, twist)
                 per_period[way].append((time.perf_counter() - began) / periods * 1e6)
@@ -209,7 +215,7 @@ def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: i
     driver.render_all(cameras)  # sets the scene's render quality before the renderers below are made
     scene_buffer = (driver.model.vis.global_.offwidth, driver.model.vis.global_.offheight)
     in_scene_buffers = []
-    if tuple(scene_buffer) != tuple(size):
+    if scene_buffer != size:
         in_scene_buffers = [
             CameraRenderer(driver.model, camera, size, buffer_size=scene_buffer) for camera in cameras
         ]
@@ -232,7 +238,7 @@ def render_together_vs_apart(size: tuple[int, int], observations: int, blocks: i
         for render in ways.values():
             render()  # the renderers' GL contexts are made on the first render
         for block in range(blocks):
-            twist = along_x(DRIVER_SPEED_M_S if block % 2 == 0 else -DRIVER_SPEED_M_S)
+            twist = back_and_forth(block)
             for way, render in ways.items():
                 for _ in range(observations):
                     began = time.perf_counter()

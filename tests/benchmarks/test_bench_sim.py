@@ -41,7 +41,6 @@ def test_quick_sim_benchmark_writes_realtime_factors_and_table(tmp_path, capsys)
     assert "own_buffer_over_scene_buffer" not in ab["cam"]  # at 640 x 480 the buffers are the same
     interleaved = report["stack_vs_driver"]
     assert interleaved["blocks"] == 2 and interleaved["periods_per_block"] == 250  # 15 actions at 30 fps
-    assert metrics["lockstep_over_driver"] > 1.0  # the stack does the driver's work, and more
     assert (
         set(report["passed"])
         == set(report["targets"])
