@@ -5,10 +5,10 @@
 #   lerobot-train --config_path=configs/lerobot/train_pi05_pose.yaml \
 #       --dataset.repo_id=local/ff_cube_in_hole --dataset.root=outputs/datasets/ff_cube_in_hole
 #
-# Needs in the Hugging Face cache (README "pi0.5 with RTC"): lerobot/pi05_base and the gated
+# Needs in the Hugging Face cache (docs/pi05-rtc.md): lerobot/pi05_base and the gated
 # tokenizer google/paligemma-3b-pt-224; lerobot_ff's preflight stops with what is missing instead
 # of training a randomly initialised model. One 80 GB GPU holds batch 32 with these settings; on N
-# GPUs run it under `accelerate launch --num_processes N` with --batch_size=32/N (README).
+# GPUs run it under `accelerate launch --num_processes N` with --batch_size=32/N (docs/simulation.md, "Training on several processes or GPUs").
 # use_relative_actions stays false: relative steps subtract the measured (compliant) pose from the
 # actions, which for control points or admittance targets is not the commanded motion.
 # Roll it out with sim_rollout_pi05_rtc.yaml / ur_rollout_pi05_rtc.yaml (reference_mode

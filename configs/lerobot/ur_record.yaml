@@ -1,4 +1,4 @@
-# lerobot-record on a UR e-Series with the OMY-L100 leader arm (README: "Running on a Universal Robot", "ROBOTIS OMY-L100 leader arm").
+# lerobot-record on a UR e-Series with the OMY-L100 leader arm (docs/running-a-ur.md, docs/omy-l100.md).
 #
 #   lerobot-record --config_path=configs/lerobot/ur_record.yaml \
 #       --robot.robot_ip=192.168.1.102 --teleop.port=/dev/serial/by-id/usb-FTDI_... \

@@ -1,4 +1,4 @@
-# lerobot-rollout on a UR e-Series (README: "Running on a Universal Robot"). Keep a hand on the emergency stop.
+# lerobot-rollout on a UR e-Series (docs/running-a-ur.md). Keep a hand on the emergency stop.
 #
 #   lerobot-rollout --config_path=configs/lerobot/ur_rollout.yaml --robot.robot_ip=192.168.1.102 \
 #       --policy.path=outputs/train/act_ur_cube_in_hole/checkpoints/last/pretrained_model

@@ -1,4 +1,4 @@
-# lerobot-teleoperate a UR e-Series with the OMY-L100 leader arm, streaming (README: "ROBOTIS OMY-L100 leader arm").
+# lerobot-teleoperate a UR e-Series with the OMY-L100 leader arm, streaming (docs/omy-l100.md).
 #
 #   lerobot-teleoperate --config_path=configs/lerobot/ur_teleoperate.yaml \
 #       --robot.robot_ip=192.168.1.102 --teleop.port=/dev/serial/by-id/usb-FTDI_...

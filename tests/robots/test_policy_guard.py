@@ -119,7 +119,7 @@ def test_episodes_recorded_with_other_settings_are_noted():
 
 
 def test_a_policy_without_provenance_runs_with_a_note():
-    """Foreign data (no sidecar): nothing to check against, so it is not refused (README, *Policy guard*)."""
+    """Foreign data (no sidecar): nothing to check against, so it is not refused (docs/running-a-ur.md, *Policy guard*)."""
     (note,) = check_policy_matches(robot_config("spline"), None)
     assert "carries no lerobot-ff provenance" in note
     # A converted foreign dataset: the action space is still checked.

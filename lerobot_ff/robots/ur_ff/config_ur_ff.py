@@ -63,7 +63,7 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
 
     ``control_process`` (default False) runs the 500 Hz control loop in its own process, out of
     reach of the GIL of a policy and cameras in the LeRobot process (rtde backend only; its comment
-    below says what moves there and what it costs; README, *Running on a Universal Robot*, item 6).
+    below says what moves there and what it costs; docs/running-a-ur.md, *Before the first run*, item 6).
     """
 
     # Robot and backend

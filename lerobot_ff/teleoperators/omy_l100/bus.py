@@ -119,7 +119,7 @@ def warn_if_latency_timer_slow(port: str) -> None:
     if latency_ms is not None and latency_ms != 1:
         logger.warning(
             f"OMY-L100: the USB latency timer of {port} is {latency_ms} ms, not 1 ms: reads will be slow"
-            " (see the README section 'USB latency timer' for the udev rule)"
+            " (see docs/omy-l100.md, 'USB latency timer', for the udev rule)"
         )
 
 

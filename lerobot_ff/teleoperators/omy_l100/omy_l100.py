@@ -89,7 +89,9 @@ class OmyL100(Teleoperator):
             self.configure()
             if self.is_calibrated:
                 for problem in out_of_range_joints(omy_bus.read_joints(self.bus)):
-                    logger.warning(f"{self}: {problem}: is the zero off? (README: 'Checking the zero')")
+                    logger.warning(
+                        f"{self}: {problem}: is the zero off? (docs/omy-l100.md: 'Checking the zero')"
+                    )
                 self.stream.start()
             else:
                 logger.warning(f"{self} is not calibrated: run lerobot-calibrate --teleop.type=omy_l100")
