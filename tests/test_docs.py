@@ -80,6 +80,13 @@ def test_every_relative_link_and_anchor_resolves(path):
     assert not broken, "\n".join(broken)
 
 
+def test_the_readme_links_every_doc():
+    """Every manual the README points a newcomer to is one click away."""
+    linked = {(README.parent / target.partition("#")[0]).resolve() for _, target in relative_links(README)}
+    unlinked = [str(path.relative_to(ROOT)) for path in DOCS[1:] if path.resolve() not in linked]
+    assert not unlinked
+
+
 def test_the_documentation_stands_alone():
     for path in DOCS:
         assert "../shared" not in path.read_text(encoding="utf-8"), path
