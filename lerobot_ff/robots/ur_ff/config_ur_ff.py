@@ -152,6 +152,11 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     # no dataset (lerobot-teleoperate, lerobot-rollout's base strategy) is saved whole as run_<time>.npz.
     telemetry_dir: str | None = None
 
+    @property
+    def runs_control_process(self) -> bool:
+        """Whether the control loop runs in its own process (``control_process``)."""
+        return self.control_process
+
     def __post_init__(self):
         super().__post_init__()
         for name, value, valid in (

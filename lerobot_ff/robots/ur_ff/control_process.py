@@ -1,15 +1,15 @@
 """``control_process=True``: the ``ur_ff`` robot's control loop in its own process.
 
-:func:`start_control_process` forks a child (:class:`lerobot_ff.control.process.ControlProcess`)
-in which the robot's own ``_open_control`` runs: it connects the ur_rtde driver (and arms the
-controller's watchdog there, where the RTDE calls are), the gripper, builds the
-:class:`~lerobot_ff.control.ControlLoop`, estimates the F/T bias, opens the telemetry episodes
-(:class:`~lerobot_ff.robots.ur_ff.episodes.EpisodeTelemetry`, which writes the same ``.npz`` files
-from there) and starts the :class:`~lerobot_ff.control.RealTimeRunner`. The robot object in the
-LeRobot process keeps its cameras and talks to the child through the clients: ``loop``, ``runner``
-and ``driver`` from :mod:`lerobot_ff.control.process`, ``episodes`` from here
-(:class:`EpisodesClient`, a dataset-hook listener that sends the child what the episodes read of
-a dataset: :class:`DatasetRef`).
+:class:`ProcessStack` forks a child (:class:`lerobot_ff.control.process.ControlProcess`) that
+opens the same :class:`~lerobot_ff.robots.ur_ff.stack.ControlStack` the robot opens in-process:
+it connects the ur_rtde driver (and arms the controller's watchdog there, where the RTDE calls
+are), the gripper, builds the :class:`~lerobot_ff.control.ControlLoop`, estimates the F/T bias,
+opens the telemetry episodes (:class:`~lerobot_ff.robots.ur_ff.episodes.EpisodeTelemetry`, which
+writes the same ``.npz`` files from there) and starts the
+:class:`~lerobot_ff.control.RealTimeRunner`. The robot object in the LeRobot process keeps its
+cameras and talks to the child through the clients: ``loop``, ``runner`` and ``driver`` from
+:mod:`lerobot_ff.control.process`, ``episodes`` from here (:class:`EpisodesClient`, a dataset-hook
+listener that sends the child what the episodes read of a dataset: :class:`DatasetRef`).
 """
 
 from __future__ import annotations
@@ -19,9 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_ff.contracts import FRAME_ACTION_KEY, FRAME_STATE_KEY
-from lerobot_ff.control.process import ControlProcess, Hosted
+from lerobot_ff.control.process import ControlProcess, DriverClient, Hosted, LoopClient, RunnerClient
 
 from .episodes import EpisodeTelemetry
+from .stack import ControlStack, come_to_rest
 
 logger = logging.getLogger(__name__)
 
@@ -121,23 +122,59 @@ class EpisodesClient:
         self._call("episode_cleared", DatasetRef.of(dataset))
 
 
-def start_control_process(robot) -> ControlProcess:
-    """Fork the control process of ``robot`` (a ``UrFf``): the child's copy of the robot runs its
-    ``_open_control`` and hosts its loop, runner, driver and episodes; closing it lets the runner
-    stop, saves the open episode and closes the driver and gripper. With
-    ``control_thread_priority`` the child's thread that answers the robot runs at SCHED_FIFO one
-    below it."""
+class ProcessStack:
+    """A :class:`~.stack.ControlStack` in a forked child process; here, its clients (``driver``,
+    ``loop``, ``runner``, ``episodes``), called as the robot calls the stack in its own process.
+    ``process`` is the child while open. With ``control_thread_priority`` the child's thread that
+    answers the robot runs at SCHED_FIFO one below the control thread."""
 
-    def build() -> Hosted:
-        robot._open_control()
-        targets = {
-            "loop": robot.loop,
-            "runner": robot.runner,
-            "driver": robot.driver,
-            "episodes": ChildEpisodes(robot.episodes),
-        }
-        return Hosted(targets, close=robot._close_control)
+    def __init__(self, config, limits, backend, name: str = "ur_ff-control"):
+        self.config = config
+        self.limits = limits
+        self.backend = backend
+        self.name = name
+        self.process: ControlProcess | None = None
+        self.driver = self.loop = self.runner = self.episodes = None
+        self.gripper = None  # the child's
 
-    priority = robot.config.control_thread_priority
-    serve_priority = None if priority is None else max(priority - 1, 1)  # below the control thread
-    return ControlProcess(build, name=f"{robot}-control", serve_priority=serve_priority)
+    def open(self) -> None:
+        """Fork the child, which opens a :class:`~.stack.ControlStack` (what ``ControlStack.open``
+        does, there) and hosts it until :meth:`close`."""
+        config, limits, backend = self.config, self.limits, self.backend
+
+        def build() -> Hosted:
+            stack = ControlStack(config, limits, backend)
+            stack.open()
+            targets = {
+                "stack": stack,
+                "loop": stack.loop,
+                "runner": stack.runner,
+                "driver": stack.driver,
+                "episodes": ChildEpisodes(stack.episodes),
+            }
+            return Hosted(targets, close=stack.close)
+
+        priority = config.control_thread_priority
+        serve_priority = None if priority is None else max(priority - 1, 1)  # below the control thread
+        process = self.process = ControlProcess(build, name=self.name, serve_priority=serve_priority)
+        self.driver = DriverClient(process, clock=backend.clock)  # ur_rtde's clock: read here
+        self.runner = RunnerClient(process)
+        self.episodes = EpisodesClient(process)
+        self.loop = LoopClient(process)
+
+    def configure(self) -> None:
+        self.process.call("stack", "configure")
+
+    def check(self) -> None:
+        self.runner.check()
+
+    def step(self, periods_per_step: float) -> None:
+        raise RuntimeError("a control process runs in real time: nothing to step")
+
+    def come_to_rest(self) -> None:
+        come_to_rest(self.runner, self.loop, self.driver)
+
+    def close(self) -> None:
+        """Close the child: it stops its thread, saves the open episode, stops the robot and closes
+        the driver and gripper."""
+        self.process.close()
