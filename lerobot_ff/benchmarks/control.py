@@ -216,18 +216,25 @@ def print_condition(name: str, stats: dict) -> None:
 
 
 def load_metrics(runs: dict[str, dict]) -> tuple[dict, dict]:
-    """Metrics and pass/fail of the --load runs. Two verdicts on the same targets: the worst
-    in-process condition (the loop in a thread beside the loads) and ``both_control_process`` (the
-    loop in its own process, the loads beside its client); the other process is the comparison."""
+    """Metrics and pass/fail of the --load runs. Three verdicts on the same targets: the worst
+    in-process condition (the loop in a thread beside the loads), ``both_control_process`` (the
+    loop in its own process, the loads beside its client) and ``ur_ff_default`` (whichever of the
+    two a ``ur_ff`` on a real UR runs with its default ``control_process``); the other process is
+    the comparison."""
     loaded = [stats for name, stats in runs.items() if name in ("policy", "cameras", "both")]
     worst_p99 = max(stats["period_error_p99_ms"] for stats in loaded)
     worst_gap_ms = max(stats["longest_command_gap_ms"] for stats in loaded)
     own = runs["both" + CONTROL_PROCESS_SUFFIX]
+    default = (
+        own if rtde_default_runs_control_process() else max(loaded, key=lambda s: s["longest_command_gap_ms"])
+    )
     metrics = {
         "load_period_error_p99_ms": worst_p99,
         "load_longest_command_gap_ms": worst_gap_ms,
         "control_process_load_period_error_p99_ms": own["period_error_p99_ms"],
         "control_process_load_longest_command_gap_ms": own["longest_command_gap_ms"],
+        "ur_ff_default_load_period_error_p99_ms": default["period_error_p99_ms"],
+        "ur_ff_default_load_longest_command_gap_ms": default["longest_command_gap_ms"],
     }
     for name, stats in runs.items():
         for key in ("period_error_median_ms", "period_error_p99_ms", "period_error_max_ms", "late_ticks"):
@@ -240,8 +247,19 @@ def load_metrics(runs: dict[str, dict]) -> tuple[dict, dict]:
         "load_command_gap_periods_max": worst_gap_ms <= gap_max_ms,
         "control_process_load_period_error_p99_ms_max": own["period_error_p99_ms"] <= p99_max_ms,
         "control_process_load_command_gap_periods_max": own["longest_command_gap_ms"] <= gap_max_ms,
+        "ur_ff_default_load_period_error_p99_ms_max": default["period_error_p99_ms"] <= p99_max_ms,
+        "ur_ff_default_load_command_gap_periods_max": default["longest_command_gap_ms"] <= gap_max_ms,
     }
     return metrics, passed
+
+
+def rtde_default_runs_control_process() -> bool:
+    """Whether a ``ur_ff`` on a real UR (backend rtde, ``control_process`` at its default) runs its
+    loop in its own process."""
+    # LeRobot's robot config, imported only by --load (which imports torch for the policy anyway).
+    from lerobot_ff.robots.ur_ff.config_ur_ff import UrFfConfig
+
+    return UrFfConfig(backend="rtde").runs_control_process
 
 
 def load_settings(quick: bool) -> dict:
@@ -256,6 +274,9 @@ def load_settings(quick: bool) -> dict:
         "control_process": "*_control_process: the control loop and its thread in a forked child "
         "(lerobot_ff.control.process.ControlProcess, as ur_ff's control_process=True), the load and the "
         "30 Hz actions (through its client) in the benchmark's process",
+        "ur_ff_default": "both" + CONTROL_PROCESS_SUFFIX
+        if rtde_default_runs_control_process()
+        else "the worst of policy, cameras, both",
         "camera_size": [64, 48] if quick else list(LOAD_CAMERA_SIZE),
         "torch_threads": torch.get_num_threads(),
     }

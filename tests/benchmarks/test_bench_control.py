@@ -82,11 +82,18 @@ def test_quick_control_benchmark_under_load_reports_every_condition_beside_idle(
         metrics["control_process_load_longest_command_gap_ms"]
         == (runs["both_control_process"]["longest_command_gap_ms"])
     )
+    # ur_ff's default on a real UR is the loop in its own process: its verdict is that condition's
+    assert (
+        metrics["ur_ff_default_load_longest_command_gap_ms"]
+        == metrics["control_process_load_longest_command_gap_ms"]
+    )
+    assert report["settings"]["load"]["ur_ff_default"] == "both_control_process"
     assert {
         "load_period_error_p99_ms_max",
         "load_command_gap_periods_max",
         "control_process_load_period_error_p99_ms_max",
         "control_process_load_command_gap_periods_max",
+        "ur_ff_default_load_command_gap_periods_max",
     } <= set(report["passed"])
     assert "longest command gap" in capsys.readouterr().out
 

@@ -12,12 +12,14 @@ from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
 
 def rtde_robot(fake_ur, tmp_path, **overrides) -> UrFf:
-    """A ``ur_ff`` on the fake UR of the ``fake_ur`` fixture; its telemetry under ``tmp_path``. With
-    ``control_process=True`` the fake UR answers the robot's forked control process."""
-    if overrides.get("control_process"):
-        fake_ur.serve()
+    """A ``ur_ff`` on the fake UR of the ``fake_ur`` fixture; its telemetry under ``tmp_path``. With a
+    control process (the rtde default, unless ``control_process=False``) the fake UR answers the
+    robot's forked child."""
     overrides.setdefault("telemetry_dir", str(tmp_path / "meta" / "ff_telemetry"))
-    return UrFf(UrFfConfig(robot_ip=fake_ur.hostname, calibration_dir=tmp_path / "calibration", **overrides))
+    config = UrFfConfig(robot_ip=fake_ur.hostname, calibration_dir=tmp_path / "calibration", **overrides)
+    if config.runs_control_process:
+        fake_ur.serve()
+    return UrFf(config)
 
 
 def sim_robot(**overrides) -> UrFf:

@@ -53,3 +53,18 @@ def test_safety_flags_parse_flat_and_reach_the_limits():
 def test_a_bad_limit_is_refused_by_safety_limits():
     with pytest.raises(ValueError, match="max_step_m"):
         safety_limits(UrFfConfig(max_step_m=0.0))
+
+
+@pytest.mark.parametrize(
+    "args, in_own_process",
+    [
+        ([], True),  # a real UR: the loop out of the LeRobot process's GIL unless told otherwise
+        (["--robot.control_process=false"], False),
+        (["--robot.backend=mujoco"], False),  # lock-step: the loop is stepped from send_action
+        (["--robot.backend=mujoco", "--robot.control_process=false"], False),
+    ],
+)
+def test_the_control_process_is_the_default_on_the_rtde_backend_only(args, in_own_process):
+    """(True on the simulation is refused: test_ur_ff_robot.py::test_bad_config_is_rejected.)"""
+    config = draccus.parse(_Cli, args=["--robot.type=ur_ff", *args]).robot
+    assert config.runs_control_process is in_own_process

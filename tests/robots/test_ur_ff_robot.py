@@ -122,10 +122,27 @@ def test_connect_configures_and_observes(fake_ur, tmp_path, control_process):
     assert not fake_ur.program_running
 
 
+def test_a_fresh_rtde_robot_runs_its_loop_in_its_own_process(fake_ur, tmp_path):
+    """``control_process`` left at its default: a forked child commands the UR, not this process."""
+    robot = rtde_robot(fake_ur, tmp_path)
+    assert robot.config.control_process is None
+    robot.connect()
+    try:
+        process = robot.control_process
+        assert process.alive and process.pid != os.getpid()
+        wait_for(lambda: len(fake_ur.twists) > 20)  # commanding at the control rate, from the child
+    finally:
+        robot.disconnect()
+    assert not process.alive and robot.control_process is None
+    assert fake_ur.names()[-3:] == ["speedStop", "stopScript", "disconnect"]
+
+
 def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path):
     # In-process only: with control_process the fake controller answers each tick's RTDE calls over
     # a socket from this process, and on a loaded machine its ticks fall behind its plant's clock.
-    robot = rtde_robot(fake_ur, tmp_path, reference_mode="finite_difference", interpolation="linear")
+    robot = rtde_robot(
+        fake_ur, tmp_path, reference_mode="finite_difference", interpolation="linear", control_process=False
+    )
     robot.connect()
     try:
         start = pose_of(robot.get_observation())
@@ -140,7 +157,8 @@ def test_tracks_a_ramp_with_finite_difference_feedforward(fake_ur, tmp_path):
 
 
 def test_action_validation(fake_ur, tmp_path):
-    robot = rtde_robot(fake_ur, tmp_path, workspace_max_m=[0.6, 0.6, 0.6])
+    # In-process: the test reads the reference and the runner themselves.
+    robot = rtde_robot(fake_ur, tmp_path, workspace_max_m=[0.6, 0.6, 0.6], control_process=False)
     robot.connect()
     try:
         home = pose_of(robot.get_observation())
@@ -170,7 +188,7 @@ def test_action_validation(fake_ur, tmp_path):
 
 @pytest.mark.parametrize("mode", ["position", "finite_difference", "spline"])
 def test_all_zero_first_action_holds_the_measured_pose_in_real_time(fake_ur, tmp_path, mode):
-    robot = rtde_robot(fake_ur, tmp_path, reference_mode=mode)
+    robot = rtde_robot(fake_ur, tmp_path, reference_mode=mode, control_process=False)  # reads the runner
     robot.connect()
     try:
         start = fake_ur.plant.pose.copy()
@@ -188,7 +206,9 @@ def test_all_zero_first_action_holds_the_measured_pose_in_real_time(fake_ur, tmp
 
 
 def test_spline_mode_one_control_point_per_action(fake_ur, tmp_path, caplog):
-    robot = rtde_robot(fake_ur, tmp_path, reference_mode="spline", spline_max_point_step=0.01)
+    robot = rtde_robot(  # in-process: the test reads the spline itself
+        fake_ur, tmp_path, reference_mode="spline", spline_max_point_step=0.01, control_process=False
+    )
     robot.connect()
     try:
         start = pose_of(robot.get_observation())
@@ -454,6 +474,7 @@ def connected(fake_ur, tmp_path):
         telemetry_dir=None,
         workspace_min_m=[0.2, -0.3, 0.2],
         workspace_max_m=[0.6, 0.3, 0.6],
+        control_process=False,  # the test reads the loop's log and the runner themselves
     )
     robot.connect()
     yield robot, fake_ur

@@ -61,9 +61,10 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     :class:`lerobot_ff.control.safety.SafetyLimits`, with its default (the workspace box is the
     cell's), as a flat flag (``--robot.max_linear_speed_mps``).
 
-    ``control_process`` (default False) runs the 500 Hz control loop in its own process, out of
-    reach of the GIL of a policy and cameras in the LeRobot process (rtde backend only; its comment
-    below says what moves there and what it costs; README, *Running on a Universal Robot*, item 6).
+    ``control_process`` (default None: on for the rtde backend, off for mujoco) runs the 500 Hz
+    control loop in its own process, out of reach of the GIL of a policy and cameras in the
+    LeRobot process (its comment below says what moves there and what it costs;
+    docs/running-a-ur.md, *Where the control loop runs*).
     """
 
     # Robot and backend
@@ -75,16 +76,15 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     # driver (and its watchdog), the gripper, the control loop, its real-time thread and the telemetry
     # episodes; this robot object keeps the cameras and exchanges references, observations and
     # telemetry events with it over a pipe (robots/ur_ff/control_process.py). The policy's and the
-    # cameras' Python then cannot hold the loop off through the GIL. Same reference modes, safety
-    # layer, failure semantics (a fault stops the robot there and is raised from the next send_action;
-    # a dead child is raised too) and telemetry files. Use it when a policy runs in the same process
-    # (lerobot-record/-rollout with a policy): check with `lerobot-ff bench control --load`. Each
-    # send_action / get_observation then costs a few round trips to the child (~0.2 ms each on the 2-core
-    # development machine; with control_thread_priority the child answers at SCHED_FIFO one below the control
-    # thread). Off by default: the fake-controller tests of the life cycle, failures, telemetry
-    # and watchdog run both ways, but a real UR has run only in-process. Not with backend "mujoco" (lock-step steps the loop from
-    # send_action, and the cameras and cube are read from the simulation in this process).
-    control_process: bool = False
+    # cameras' Python then cannot hold the loop off through the GIL (`lerobot-ff bench control
+    # --load`). Same reference modes, safety layer, failure semantics (a fault stops the robot there
+    # and is raised from the next send_action; a dead child is raised too) and telemetry files. Each
+    # send_action / get_observation costs a few round trips to the child (~0.2 ms each on the 2-core
+    # development machine; with control_thread_priority the child answers at SCHED_FIFO one below the
+    # control thread). None (the default): on with backend "rtde", off with "mujoco" (lock-step steps
+    # the loop from send_action, and the cameras and cube are read from the simulation in this
+    # process: True is refused there); False: the loop in a thread of this process.
+    control_process: bool | None = None
     # rtde: the controller stops the robot if no command arrives for 1/f s (a frozen Python process);
     # None: off (not recommended: ur_rtde then keeps executing the last speedL twist)
     watchdog_min_frequency_hz: float | None = 10.0
@@ -154,8 +154,9 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
 
     @property
     def runs_control_process(self) -> bool:
-        """Whether the control loop runs in its own process (``control_process``)."""
-        return self.control_process
+        """Whether the control loop runs in its own process: ``control_process``, or by default
+        (None) on the rtde backend."""
+        return self.backend == "rtde" if self.control_process is None else self.control_process
 
     def __post_init__(self):
         super().__post_init__()

@@ -149,6 +149,7 @@ def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, r
         monkeypatch, tmp_path, arm, calibration_robot_pose=START_POSE, stream_rate_hz=500.0
     )
     leader = OmyL100(config)
+    fake_ur.serve()  # ur_ff's default control process commands it from a forked child
     robot = UrFf(UrFfConfig(robot_ip=fake_ur.hostname, reference_mode=reference_mode, action_fps=30.0))
     fed = []
     if reference_mode == "stream":
