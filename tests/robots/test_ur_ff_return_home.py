@@ -33,7 +33,11 @@ COALESCING = "arrive faster than action_fps"
 def test_lerobot_rollout_teardown_brings_ur_ff_home(
     fake_ur, tmp_path, caplog, mode, fps, feedforward_ratio, tolerance_m
 ):
-    robot = rtde_robot(fake_ur, tmp_path, reference_mode=mode, action_fps=fps)
+    # In-process, as test_tracks_a_ramp_with_finite_difference_feedforward: with the control process
+    # (the rtde default) the fake controller answers each tick's RTDE calls over a socket from this
+    # process, and on a loaded machine its ticks fall behind its plant's clock (load average 11-14:
+    # the spline cases stopped 1.1-6.2 mm from home that way, 1.1-1.9 mm in-process; 1 mm allowed).
+    robot = rtde_robot(fake_ur, tmp_path, reference_mode=mode, action_fps=fps, control_process=False)
     robot.connect()
     # Home as lerobot-rollout captured it at connect (every *.pos key); the tool is 10 cm and
     # 0.1 rad away from it now.
