@@ -25,7 +25,8 @@ def fake_ur(monkeypatch):
     """A FakeUR (tests/robots/fake_rtde.py) at a fresh address, its TCP at ``fake_rtde.START_POSE``;
     the fake ur_rtde pair is patched into the installed ``rtde_control``/``rtde_receive``, so the
     driver's lazily imported ur_rtde classes talk to it (from a forked control process too, once
-    ``robot.serve()`` runs: tests.helpers.robots.rtde_robot calls it for ``control_process=True``)."""
+    ``robot.serve()`` runs: tests.helpers.robots.rtde_robot calls it whenever the robot runs a control
+    process, the rtde default)."""
     rtde_control = pytest.importorskip("rtde_control")
     rtde_receive = pytest.importorskip("rtde_receive")
     from tests.robots.fake_rtde import ROBOTS, FakeUR, RTDEControlInterface, RTDEReceiveInterface

@@ -7,9 +7,11 @@ cameras and whether the control loop runs in real time.
   imported at connect), its own gripper, its scene cameras (``--robot.sim_cameras``, rendered by
   the driver in parallel), lock-step unless ``sim_realtime``.
 
-The simulation's cameras stay the driver's rather than LeRobot ``Camera`` objects: one
-``render_all`` renders the cameras of one instant in parallel (``lerobot-ff bench sim``), which
-per-camera ``read_latest`` calls would lose.
+The simulation's cameras stay the driver's rather than LeRobot ``Camera`` objects (so
+``--robot.cameras`` is the hardware's and ``--robot.sim_cameras`` the simulation's): one
+``render_all`` renders the cameras of one instant in parallel (0.83x the time of one after the
+other, ``lerobot-ff bench sim``), which per-camera ``read_latest`` calls would lose, and such a
+camera would need the driver, which exists only once the robot connects.
 """
 
 from __future__ import annotations
