@@ -1,29 +1,47 @@
 """lerobot-ff: velocity and acceleration feedforward for compliant industrial robots in LeRobot.
 
-Importing this package registers every LeRobot type it provides (robot ``ur_ff``,
-teleoperators ``omy_l100`` and ``ff_scripted``, env ``ff_cube_in_hole``, processor steps
-``ff_delta_to_velocity``, ``ff_bspline`` and ``ff_policy_provenance``) and the rollout inference
-engine ``ff_rtc`` (registered once ``lerobot.rollout`` is imported; see
-:mod:`lerobot_ff.rollout.hook`), makes ``lerobot-train`` checkpoints carry their dataset's
-provenance (:mod:`lerobot_ff.policy_provenance`, installed once ``lerobot.common.train_utils`` is
-imported) and installs the π0.5 preflight (:mod:`lerobot_ff.preflight`, once LeRobot's π0.5 is
-imported). Hardware SDKs and MuJoCo load only when used.
+Importing this package is cheap (it imports no LeRobot registry, no torch) and makes every LeRobot
+type it provides register as soon as LeRobot's registry of that kind is imported, or at once where it
+already is (:data:`REGISTERED_ON`): the robot ``ur_ff`` with ``lerobot.robots``, the teleoperators
+``omy_l100`` and ``ff_scripted`` with ``lerobot.teleoperators``, the env ``ff_cube_in_hole`` with
+``lerobot.envs``, the processor steps ``ff_delta_to_velocity``, ``ff_bspline`` and
+``ff_policy_provenance`` with ``lerobot.processor``. Likewise the rollout inference engine
+``ff_rtc`` (with ``lerobot.rollout``; :mod:`lerobot_ff.rollout.hook`), the provenance that
+``lerobot-train`` checkpoints carry (with ``lerobot.common.train_utils``;
+:mod:`lerobot_ff.policy_provenance`) and the π0.5 preflight (with LeRobot's π0.5;
+:mod:`lerobot_ff.preflight`). Nothing can look a type up before its registry is imported, so this
+registers everything a process can use without paying for what it does not (``lerobot-ff --help``
+imports no torch). Hardware SDKs and MuJoCo load only when a device connects.
 """
+
+from importlib import import_module
+
+from lerobot_ff.compat import when_imported
+from lerobot_ff.preflight import install_when_pi05_loads
+from lerobot_ff.rollout.hook import install_when_rollout_loads
 
 __version__ = "0.1.0"
 
-# Registration by import (the order is irrelevant): processor steps, robot, env, teleoperators,
-# the ff_rtc inference engine (deferred until lerobot.rollout is imported), the checkpoint provenance
-# (deferred until lerobot.common.train_utils is imported) and the pi0.5 preflight (deferred until
-# LeRobot's pi05 is imported).
-from lerobot_ff import processors  # noqa: E402,F401
-from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
-from lerobot_ff.policy_provenance import install_when_training_loads  # noqa: E402
-from lerobot_ff.preflight import install_when_pi05_loads  # noqa: E402
-from lerobot_ff.robots import ur_ff  # noqa: E402,F401
-from lerobot_ff.rollout.hook import install_when_rollout_loads  # noqa: E402
-from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401
+# LeRobot's registry package -> our modules whose import registers their types in it.
+REGISTERED_ON: dict[str, tuple[str, ...]] = {
+    "lerobot.processor": ("lerobot_ff.processors", "lerobot_ff.policy_provenance"),
+    "lerobot.robots": ("lerobot_ff.robots.ur_ff",),
+    "lerobot.teleoperators": ("lerobot_ff.teleoperators.ff_scripted", "lerobot_ff.teleoperators.omy_l100"),
+    "lerobot.envs": ("lerobot_ff.envs.cube_in_hole",),
+}
+TRAIN_UTILS = "lerobot.common.train_utils"  # where lerobot-train's save_checkpoint lives
 
+
+def _importer(modules: tuple[str, ...]):
+    return lambda: [import_module(module) for module in modules]
+
+
+def _install_training_hook() -> None:
+    import_module("lerobot_ff.policy_provenance").install_training_hook()
+
+
+for _registry, _modules in REGISTERED_ON.items():
+    when_imported(_registry, _importer(_modules))
+when_imported(TRAIN_UTILS, _install_training_hook)
 install_when_rollout_loads()
-install_when_training_loads()
 install_when_pi05_loads()

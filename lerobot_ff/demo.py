@@ -61,29 +61,6 @@ FULL = DemoSize(seeds=20, episodes=3, episode_time_s=8.0, camera_size=(160, 120)
 QUICK = DemoSize(seeds=2, episodes=2, episode_time_s=4.0, camera_size=(64, 48))
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--output-dir",
-        type=Path,
-        default=None,
-        help="where to write everything (default: outputs/demo/<timestamp>)",
-    )
-    parser.add_argument(
-        "--seeds",
-        type=int,
-        default=None,
-        help=f"episodes per controller (default {FULL.seeds}, --quick {QUICK.seeds})",
-    )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        help="run the experiments as a Hydra multirun on N joblib processes, its shards merged as "
-        "`lerobot-ff report` merges them (default 1: in this process; needs the launchers extra)",
-    )
-    parser.add_argument("--quick", action="store_true", help="a tiny run (for tests and smoke runs)")
-
-
 def run(args: argparse.Namespace) -> int:
     size = QUICK if args.quick else FULL
     seeds = size.seeds if args.seeds is None else args.seeds

@@ -35,7 +35,7 @@ from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 from lerobot.utils.constants import HF_LEROBOT_HOME
 
 from lerobot_ff import rendezvous
-from lerobot_ff.compat import UnsupportedLeRobotVersion, require_supported_lerobot, when_imported
+from lerobot_ff.compat import UnsupportedLeRobotVersion, require_supported_lerobot
 from lerobot_ff.contracts import read_provenance_file
 
 logger = logging.getLogger(__name__)
@@ -183,8 +183,3 @@ def install_training_hook() -> bool:
             wrapper = wrapper or _wrap(stock)
             module.save_checkpoint = wrapper
     return True
-
-
-def install_when_training_loads() -> None:
-    """:func:`install_training_hook` as soon as ``lerobot.common.train_utils`` is imported."""
-    when_imported(TRAIN_UTILS, install_training_hook)

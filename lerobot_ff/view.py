@@ -42,17 +42,6 @@ BOOKKEEPING = ("timestamp", "frame_index", "episode_index", "index", "task_index
 CONTROL_RATE_HZ = 500.0  # spline decoding rate when there is no telemetry to sample at
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("root", type=Path, help="dataset folder (recorded by lerobot-record, or converted)")
-    parser.add_argument("--episode", type=int, default=0, help="episode index (default 0)")
-    parser.add_argument(
-        "--repo-id", default=None, help="the dataset's repo id (default: its provenance's, or local/<folder>)"
-    )
-    parser.add_argument(
-        "--save", type=Path, default=None, help="write the recording to FILE.rrd instead of spawning a viewer"
-    )
-
-
 def run(args: argparse.Namespace) -> int:
     if (
         args.save is None

@@ -12,7 +12,7 @@ EXPECTED_TYPES = {
     "robots": ["ur_ff"],
     "teleoperators": ["omy_l100", "ff_scripted"],
     "envs": ["ff_cube_in_hole"],
-    "processor_steps": ["ff_delta_to_velocity", "ff_bspline"],
+    "processor_steps": ["ff_delta_to_velocity", "ff_bspline", "ff_policy_provenance"],
 }
 
 DISCOVERY_SCRIPT = """
@@ -70,4 +70,56 @@ def test_cli_help_explains_each_subcommand(command):
         for name in SUBCOMMANDS:
             assert name in result.stdout
     else:  # its own description, not the top-level one
-        assert " ".join(SUBCOMMANDS[command[0]][1].split()[:4]) in " ".join(result.stdout.split())
+        assert " ".join(SUBCOMMANDS[command[0]].help.split()[:4]) in " ".join(result.stdout.split())
+
+
+HEAVY = ("torch", "lerobot.robots", "lerobot.processor", "mujoco", "rerun", "matplotlib")
+
+
+def test_the_cli_and_every_subcommands_arguments_import_nothing_heavy():
+    # The structure that makes --help answer at once (`lerobot-ff bench cli` measures the time).
+    script = (
+        "import importlib, json, sys; from lerobot_ff.cli import SUBCOMMANDS; "
+        "[importlib.import_module(s.arguments) for s in SUBCOMMANDS.values()]; "
+        f"print(json.dumps(sorted(m for m in sys.modules if m.startswith({HEAVY!r}))))"
+    )
+    assert json.loads(_run_fresh(script)) == []
+
+
+REGISTERED_LATER = """
+import json, sys
+import lerobot_ff
+loaded = sorted(m for m in sys.modules if m.startswith(("torch", "lerobot.")))
+from lerobot.robots.config import RobotConfig
+from lerobot.teleoperators.config import TeleoperatorConfig
+from lerobot.envs.configs import EnvConfig
+from lerobot.processor.pipeline import ProcessorStepRegistry
+print(json.dumps({
+    "loaded_by_import": loaded,
+    "robots": sorted(RobotConfig.get_known_choices()),
+    "teleoperators": sorted(TeleoperatorConfig.get_known_choices()),
+    "envs": sorted(EnvConfig.get_known_choices()),
+    "processor_steps": sorted(ProcessorStepRegistry.list()),
+}))
+"""
+
+
+def test_import_registers_each_type_once_its_lerobot_registry_is_imported():
+    found = json.loads(_run_fresh(REGISTERED_LATER))
+    assert found["loaded_by_import"] == []
+    for kind, names in EXPECTED_TYPES.items():
+        assert set(names) <= set(found[kind]), f"{kind}: {found[kind]}"
+
+
+def test_the_demos_help_shows_its_sizes():
+    from lerobot_ff import demo
+    from lerobot_ff.commands import demo as arguments
+
+    assert (arguments.FULL_SEEDS, arguments.QUICK_SEEDS) == (demo.FULL.seeds, demo.QUICK.seeds)
+
+
+def test_the_training_hook_watches_the_module_it_wraps():
+    import lerobot_ff
+    from lerobot_ff import policy_provenance
+
+    assert lerobot_ff.TRAIN_UTILS == policy_provenance.TRAIN_UTILS

@@ -6,6 +6,7 @@ import argparse
 import importlib
 
 BENCHMARKS: dict[str, str] = {
+    "cli": "lerobot_ff.benchmarks.startup",
     "control": "lerobot_ff.benchmarks.control",
     "fit": "lerobot_ff.benchmarks.fit",
     "fuzz": "lerobot_ff.benchmarks.fuzz",

@@ -23,12 +23,10 @@ from lerobot.utils.constants import HF_LEROBOT_HOME
 from tqdm import tqdm
 
 from lerobot_ff.contracts import POSE_KEYS
-from lerobot_ff.datasets.attach import add_telemetry_from_argument
+from lerobot_ff.datasets.defaults import DEFAULT_SMOOTHING, TELEMETRY_MISMATCH_CHOICES
 from lerobot_ff.datasets.episode_fit import (
-    DEFAULT_SMOOTHING,
     LOOKAHEAD,
     MIN_FRAMES,
-    TELEMETRY_SMOOTHING,
     fit_episode,
 )
 from lerobot_ff.datasets.errors import DatasetConversionError
@@ -37,35 +35,6 @@ from lerobot_ff.datasets.provenance import read_provenance
 from lerobot_ff.datasets.source import load_source
 
 ACTION_SPACE = "bspline"
-TELEMETRY_MISMATCH_CHOICES = ("error", "actions")
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--repo-id", required=True, help="repo id of the source dataset")
-    parser.add_argument(
-        "--root", type=Path, default=None, help="source dataset folder (default: $HF_LEROBOT_HOME/<repo-id>)"
-    )
-    parser.add_argument("--output-root", type=Path, required=True, help="folder of the converted dataset")
-    parser.add_argument(
-        "--output-repo-id", default=None, help="repo id of the converted dataset (default: <repo-id>_bspline)"
-    )
-    parser.add_argument(
-        "--smoothing",
-        type=float,
-        default=DEFAULT_SMOOTHING,
-        help="second-difference penalty (> 0) for episodes fitted on frame-rate actions "
-        f"(default {DEFAULT_SMOOTHING}); fits on the control-rate log use {TELEMETRY_SMOOTHING:g}",
-    )
-    add_telemetry_from_argument(parser)
-    parser.add_argument(
-        "--telemetry-mismatch",
-        choices=TELEMETRY_MISMATCH_CHOICES,
-        default="error",
-        help="an episode whose log is missing (ur_ff recordings) or belongs to another episode: 'error' "
-        "(default) refuses the conversion, 'actions' fits that episode on its frame-rate actions and "
-        "records why in the provenance",
-    )
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
 
 
 def run(args: argparse.Namespace) -> int:

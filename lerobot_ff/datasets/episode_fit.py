@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_ff.contracts import POSE_KEYS
+from lerobot_ff.datasets.defaults import TELEMETRY_SMOOTHING
 from lerobot_ff.datasets.telemetry import ReferenceLog
 from lerobot_ff.trajectory import UniformCubicBSpline
 from lerobot_ff.trajectory.fit import episode_knot_grid, fit_pose_trajectory, spline_action_labels
@@ -28,13 +29,6 @@ from lerobot_ff.trajectory.fit import episode_knot_grid, fit_pose_trajectory, sp
 LOOKAHEAD = 2
 MIN_FRAMES = LOOKAHEAD + 2
 """The tied start (``lookahead + 1`` points) must leave three more of the ``F + 2`` control points."""
-DEFAULT_SMOOTHING = 0.1
-"""Second-difference penalty for fits on frame-rate actions (one sample per knot).
-
-Tying the start makes the unpenalised fit an unstable recursion; 0.1 keeps the acceleration of
-0.5 mm measurement noise near 2 m/s² while adding about 0.01 mm of RMS error on smooth motion."""
-TELEMETRY_SMOOTHING = 1e-6
-"""Penalty for fits on the control-rate log: negligible bias, keeps gaps in the log solvable."""
 
 
 @dataclass(frozen=True)
@@ -75,7 +69,7 @@ def fit_episode(
         actions: ``(F, D)`` frame-rate actions, columns named ``action_names``.
         action_names: must contain the six pose keys.
         fps: frame rate (Hz); knots are ``1 / fps`` apart.
-        smoothing: penalty for a fit on ``actions`` (> 0, see :data:`DEFAULT_SMOOTHING`).
+        smoothing: penalty for a fit on ``actions`` (> 0, see :data:`lerobot_ff.datasets.defaults.DEFAULT_SMOOTHING`).
         reference_log: the episode's control-rate reference; when given the pose is fitted on its
             samples inside the episode instead of on ``actions``.
 

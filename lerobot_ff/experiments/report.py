@@ -24,26 +24,6 @@ from lerobot_ff.experiments.stats import format_table
 from lerobot_ff.experiments.sweep import RERUN_FILE
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "results",
-        type=Path,
-        help="results JSON written by a sweep or the demo, or a multirun directory of shards to merge",
-    )
-    parser.add_argument(
-        "--output-dir",
-        type=Path,
-        default=None,
-        help="where to write the PNG plots (default: the results' folder)",
-    )
-    parser.add_argument("--no-plots", action="store_true", help="print the table only")
-    parser.add_argument(
-        "--allow-incomplete",
-        action="store_true",
-        help="merge the shards that are there even if some of the experiment's episodes are missing",
-    )
-
-
 def report(
     path: Path, output_dir: Path | None = None, plots: bool = True, allow_incomplete: bool = False
 ) -> tuple[dict, dict[str, Path]]:
