@@ -17,12 +17,23 @@ import sys
 import time
 
 from lerobot_ff.benchmarks.report import machine_info, write_report
-from lerobot_ff.cli import SUBCOMMANDS
 
 REPEATS = 15
 QUICK_REPEATS = 2
 TARGET_S = 1.0  # issue 24: --help answers at once
 BASELINE = "import lerobot"
+
+
+def subcommands() -> list[str]:
+    """The CLI's subcommands, asked of a fresh interpreter (the benchmarks sit below the CLI and
+    import none of it)."""
+    listed = subprocess.run(
+        [sys.executable, "-c", "from lerobot_ff.cli import SUBCOMMANDS; print(*SUBCOMMANDS)"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return listed.stdout.split()
 
 
 def commands() -> dict[str, list[str]]:
@@ -31,7 +42,7 @@ def commands() -> dict[str, list[str]]:
     return {
         "baseline": [sys.executable, "-c", BASELINE],
         "--help": [*cli, "--help"],
-        **{f"{name} --help": [*cli, name, "--help"] for name in SUBCOMMANDS},
+        **{f"{name} --help": [*cli, name, "--help"] for name in subcommands()},
     }
 
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from lerobot.rollout.inference.factory import InferenceEngineConfig, RTCInferenceConfig
 
-from lerobot_ff.rollout.hook import require_ff_rtc_support
+from lerobot_ff.rollout.support import require_ff_rtc_support
 
 
 @InferenceEngineConfig.register_subclass("ff_rtc")

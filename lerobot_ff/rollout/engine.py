@@ -28,8 +28,8 @@ from lerobot.policies.utils import prepare_observation_for_inference
 from lerobot.rollout.inference import rtc as stock_rtc
 from lerobot.utils.feature_utils import build_dataset_frame
 
-from lerobot_ff.rollout.hook import require_ff_rtc_support
 from lerobot_ff.rollout.queue import ConsumedDelayEstimator, FFActionQueue, rtc_prefix
+from lerobot_ff.rollout.support import require_ff_rtc_support
 
 require_ff_rtc_support()
 

@@ -26,19 +26,10 @@ from __future__ import annotations
 import functools
 import logging
 
-from lerobot_ff.compat import UnsupportedLeRobotVersion, require_supported_lerobot, when_imported
+from lerobot_ff.compat import UnsupportedLeRobotVersion, when_imported
+from lerobot_ff.rollout.support import require_ff_rtc_support
 
 logger = logging.getLogger(__name__)
-
-WHAT = "lerobot_ff.rollout (--inference.type=ff_rtc)"
-
-
-def require_ff_rtc_support() -> None:
-    """:func:`lerobot_ff.compat.require_supported_lerobot` for ff_rtc (the stock ``rtc`` still works)."""
-    try:
-        require_supported_lerobot(WHAT)
-    except UnsupportedLeRobotVersion as exc:
-        raise UnsupportedLeRobotVersion(f"{exc} Or use the stock --inference.type=rtc.") from None
 
 
 def create_inference_engine(config, *, stock_factory=None, **kwargs):

@@ -24,7 +24,7 @@ import torch
 from lerobot.policies.rtc.action_queue import ActionQueue
 from torch import Tensor
 
-from lerobot_ff.rollout.hook import require_ff_rtc_support
+from lerobot_ff.rollout.support import require_ff_rtc_support
 
 require_ff_rtc_support()
 

@@ -20,7 +20,7 @@ from lerobot.rollout.inference import factory
 from lerobot.rollout.inference import rtc as stock_rtc
 
 from lerobot_ff import compat
-from lerobot_ff.rollout import hook
+from lerobot_ff.rollout import hook, support
 from lerobot_ff.rollout.config import FFRTCInferenceConfig
 from lerobot_ff.rollout.engine import FFRTCInferenceEngine
 
@@ -128,7 +128,7 @@ def test_the_wrapped_context_factory_builds_ff_rtc_and_leaves_rtc_stock():
 def test_another_lerobot_version_is_refused_with_a_clear_message(monkeypatch):
     monkeypatch.setattr(compat, "installed_lerobot_version", lambda: "0.7.0")
     with pytest.raises(compat.UnsupportedLeRobotVersion, match=r"0\.6\.1.*0\.7\.0.*--inference.type=rtc"):
-        hook.require_ff_rtc_support()
+        support.require_ff_rtc_support()
     with pytest.raises(compat.UnsupportedLeRobotVersion, match="lerobot==0.6.1"):
         FFRTCInferenceConfig()
     stock = hook._wrap(factory.create_inference_engine)
