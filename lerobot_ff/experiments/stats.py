@@ -13,6 +13,7 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
+from scipy import stats
 
 from lerobot_ff.experiments.episode import BASELINE, CONTROLLERS, label
 
@@ -44,19 +45,9 @@ def completion_times(records: Iterable[dict]) -> np.ndarray:
     return np.array([r["completion_time_s"] for r in records if r["success"]], dtype=float)
 
 
-def welch_less(sample: np.ndarray, baseline: np.ndarray) -> tuple[float, float]:
-    """(t, p) of Welch's one-tailed t-test that ``sample``'s mean is below ``baseline``'s; NaN with
-    fewer than two values on either side."""
-    return welch_test(sample, baseline, "less")
-
-
 def welch_test(sample: np.ndarray, baseline: np.ndarray, alternative: str) -> tuple[float, float]:
     """(t, p) of Welch's one-tailed t-test that ``sample``'s mean is below (``alternative="less"``)
     or above (``"greater"``) ``baseline``'s; NaN with fewer than two values on either side."""
-    # Here, not at the top: scipy.stats costs 1.4 s of import (measured with -X importtime after
-    # `import lerobot_ff`), and `lerobot-ff` imports this module for every command.
-    from scipy import stats
-
     if alternative not in ("less", "greater"):
         raise ValueError(f"alternative must be 'less' or 'greater', got {alternative!r}")
     if len(sample) < 2 or len(baseline) < 2:

@@ -11,7 +11,7 @@ from scipy import stats
 from lerobot_ff.cli import main as cli_main
 from lerobot_ff.experiments.plots import plot_all, plot_tracking_traces
 from lerobot_ff.experiments.results import read_results, write_results
-from lerobot_ff.experiments.stats import format_table, summarise, welch_less
+from lerobot_ff.experiments.stats import format_table, summarise, welch_test
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -52,11 +52,11 @@ def records() -> list[dict]:
 def test_welch_is_scipys_one_tailed_unequal_variance_test():
     rng = np.random.default_rng(1)
     a, b = rng.normal(6, 1, 20), rng.normal(8, 2, 15)
-    t, p = welch_less(a, b)
+    t, p = welch_test(a, b, "less")
     reference = stats.ttest_ind(a, b, equal_var=False)
     assert t == pytest.approx(reference.statistic)
     assert p == pytest.approx(reference.pvalue / 2)  # one tail of a negative t
-    assert np.isnan(welch_less(a[:1], b)[0])
+    assert np.isnan(welch_test(a[:1], b, "less")[0])
 
 
 def test_summary_counts_successes_and_tests_against_the_baseline(records):
@@ -66,7 +66,7 @@ def test_summary_counts_successes_and_tests_against_the_baseline(records):
     assert base["completion_mean_s"] == pytest.approx(np.mean([8.0, 9.0, 10.0, 8.5]))
     assert base["completion_std_s"] == pytest.approx(np.std([8.0, 9.0, 10.0, 8.5], ddof=1))
     assert base["welch_p_vs_baseline"] is None
-    t, p = welch_less(np.array(FD_TIMES), np.array([8.0, 9.0, 10.0, 8.5]))
+    t, p = welch_test(np.array(FD_TIMES), np.array([8.0, 9.0, 10.0, 8.5]), "less")
     assert fd["welch_t_vs_baseline"] == pytest.approx(t) and fd["welch_p_vs_baseline"] == pytest.approx(p)
     assert fd["transfer_rms_mean_m"] == pytest.approx(0.006) and fd["force_peak_max_n"] == 3.0
     table = format_table([base, fd])
