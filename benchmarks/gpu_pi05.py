@@ -6,9 +6,9 @@ RTC guidance, and the stock ``rtc`` engine against ``ff_rtc`` on ur_ff in the re
 
 Full size is LeRobot's ``PI05Config`` defaults (gemma_2b + gemma_300m, 224 px, 10 flow steps,
 ~4.1 B parameters) with random weights (timings do not depend on them), so nothing is downloaded;
-``--tiny`` shrinks it with tests/helpers/tiny_pi05.py (the real classes, width 64) so that the whole
+``--tiny`` shrinks it with :mod:`lerobot_ff.tiny_pi05` (the real classes, width 64) so that the whole
 script runs on a CPU, as the test suite does. Either way the prompt is tokenised by the stand-in
-tokenizer of tests/helpers (written to a temporary hub cache, never to the user's): the tokenizer's
+tokenizer of :mod:`lerobot_ff.tiny_pi05` (written to a temporary hub cache, never to the user's): the tokenizer's
 vocabulary does not change the timings. The rollouts go through the stock ``lerobot-rollout``
 (``main()``, in this process) with configs/lerobot/sim_rollout_pi05_rtc_spline.yaml; the policy is the
 one built here (the rollout's loader is handed it instead of reading 8 GB of random weights). The
@@ -26,13 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+import numpy as np
+import torch
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+from lerobot_ff import tiny_pi05
 
-from tests.helpers import tiny_pi05  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]  # the configs
 
 CONFIG = REPO / "configs" / "lerobot" / "sim_rollout_pi05_rtc_spline.yaml"
 CAMERAS = {"front": (320, 240), "wrist": (320, 240)}  # px, as sim_record.yaml
@@ -175,8 +174,8 @@ def rollout(engine: str, checkpoint: Path, policy, work: Path, args) -> dict:
     from lerobot.policies.rtc.action_queue import ActionQueue
     from lerobot.scripts import lerobot_rollout
 
+    from lerobot_ff.benchmarks.seams import jerk_outliers
     from lerobot_ff.rollout.engine import FFRTCInferenceEngine
-    from tests.e2e.test_e2e_pi05_rtc import jerk_outliers
 
     merges, engines = [], []
     stock_merge, stock_start = ActionQueue.merge, FFRTCInferenceEngine.start

@@ -1,20 +1,30 @@
-"""A tiny π0.5 for the CPU: the real ``PI05Policy`` with its Gemma/PaliGemma configs shrunk, and a
-stand-in PaliGemma tokenizer built locally. Test code only: nothing of this ships in the package.
+"""A tiny π0.5 for trying the π0.5 + RTC path on a CPU: untrained, its size only, never a policy
+to deploy. LeRobot's real ``PI05Policy`` with its Gemma/PaliGemma configs shrunk (0.35 M parameters),
+and a stand-in PaliGemma tokenizer built locally (the real one is gated and needs the network).
+The test suite and ``benchmarks/gpu_pi05.py`` use it too.
 
 - :func:`shrunk_pi05` (a context manager) makes LeRobot 0.6.1's ``modeling_pi05`` build every Gemma
   variant 64 wide and 2 deep, a one-layer SigLIP of width 32 and a 512-token vocabulary. Everything
   else (``PI05Policy``, ``PI05Pytorch``, flow matching, RTC guidance, the processors, ``from_pretrained``)
-  is LeRobot's own code. Outside the context the stock sizes are back.
+  is LeRobot's own code. Outside the context the stock sizes are back. It replaces three names of
+  LeRobot 0.6.1's ``modeling_pi05`` (pinned in tests/policies/test_tiny_pi05.py) and refuses any
+  other LeRobot.
 - :func:`install_stand_in_tokenizer` writes a byte-level BPE tokenizer under the repo id LeRobot
-  asks for (``google/paligemma-3b-pt-224``, gated and unreachable offline) into a Hugging Face hub
-  cache directory laid out as the hub lays it out (``models--google--paligemma-3b-pt-224/refs/main``,
-  ``snapshots/<commit>/``). Point ``HF_HUB_CACHE`` (a subprocess) or :func:`use_hub_cache` (this
-  process) at that directory; never at the user's cache.
-- :func:`make_tiny_pi05_checkpoint` saves a ``pretrained_model`` directory (config, weights and the
-  pre/post-processors) for ``ur_ff``'s features, loadable with ``--policy.path`` or as
+  asks for (``google/paligemma-3b-pt-224``) into a Hugging Face hub cache directory laid out as the
+  hub lays it out (``models--google--paligemma-3b-pt-224/refs/main``, ``snapshots/<commit>/``).
+  Point ``HF_HUB_CACHE`` (a subprocess) or :func:`use_hub_cache` (this process) at that directory;
+  never at the user's cache.
+- :func:`make_tiny_pi05_checkpoint` saves a ``pretrained_model`` directory (config, random weights
+  and the pre/post-processors) for ``ur_ff``'s features, loadable with ``--policy.path`` or as
   ``--policy.pretrained_path`` of ``lerobot-train``.
-- ``python -m tests.helpers.tiny_pi05 <console script> ARGS...`` runs a stock LeRobot console script
-  (``lerobot-train``, ``lerobot-rollout``) in a process where the shrink is in place.
+
+From the shell (docs/pi05-rtc.md, *Trying it on a CPU*)::
+
+    python -m lerobot_ff.tiny_pi05 make DIR                 # DIR/tiny_pi05/pretrained_model, DIR/hub
+    HF_HUB_CACHE=DIR/hub python -m lerobot_ff.tiny_pi05 run lerobot-rollout ARGS...
+
+``run`` starts a stock LeRobot console script (``lerobot-train``, ``lerobot-rollout``) in a process
+where the shrink is in place.
 """
 
 from __future__ import annotations
@@ -27,6 +37,8 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
+
+from lerobot_ff.compat import require_supported_lerobot
 
 TOKENIZER_REPO = "google/paligemma-3b-pt-224"
 STAND_IN_COMMIT = "0" * 40  # snapshot name of the stand-in (a real one is a git sha)
@@ -90,6 +102,7 @@ def _tiny_expert(stock_class):
 @contextlib.contextmanager
 def shrunk_pi05() -> Iterator[None]:
     """Within the context, LeRobot's pi05 builds the tiny sizes of this module (then restores them)."""
+    require_supported_lerobot("lerobot_ff.tiny_pi05 (it replaces builders of LeRobot's modeling_pi05)")
     from lerobot.policies.pi05 import modeling_pi05 as modeling
 
     saved = {
@@ -263,7 +276,26 @@ def run_console_script(name: str, args: list[str]) -> int:
     return int(result or 0)
 
 
+USAGE = (
+    "usage: python -m lerobot_ff.tiny_pi05 make DIR\n"
+    "       python -m lerobot_ff.tiny_pi05 run <console script> ARGS...   (HF_HUB_CACHE=DIR/hub)"
+)
+
+
+def main(argv: list[str]) -> int:
+    """``make DIR``: save a tiny checkpoint and its hub cache under DIR; ``run SCRIPT ARGS``: run a stock
+    console script with the shrink in place."""
+    if len(argv) == 2 and argv[0] == "make":
+        checkpoint = make_tiny_pi05_checkpoint(Path(argv[1]))
+        print(
+            f"{checkpoint}\nuntrained, for trying the commands only; set HF_HUB_CACHE={Path(argv[1]) / 'hub'}"
+        )
+        return 0
+    if len(argv) >= 2 and argv[0] == "run":
+        return run_console_script(argv[1], argv[2:])
+    print(USAGE, file=sys.stderr)
+    return 2
+
+
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        raise SystemExit("usage: python -m tests.helpers.tiny_pi05 <console script> ARGS...")
-    raise SystemExit(run_console_script(sys.argv[1], sys.argv[2:]))
+    raise SystemExit(main(sys.argv[1:]))

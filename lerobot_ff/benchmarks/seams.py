@@ -195,6 +195,20 @@ def make_robot(mode: str, seed: int) -> UrFf:
     return robot
 
 
+def jerk_outliers(t: np.ndarray, xdd: np.ndarray) -> tuple[int, float]:
+    """(ticks whose jerk leaves its neighbours' range, largest ratio to that range) of a reference
+    linear acceleration ``xdd`` (N, 3) m/s^2 sampled at times ``t`` (N,) s. (The angular part is
+    not piecewise linear in time: the spline runs on rotation vectors.)"""
+    jerk = np.diff(xdd, axis=0) / np.diff(t)[:, None]  # (N-1, 3) m/s^3
+    scale = np.abs(jerk).max() + 1e-12
+    left, mid, right = jerk[:-4], jerk[2:-2], jerk[4:]  # neighbours two ticks away: across a knot
+    low, high = np.minimum(left, right), np.maximum(left, right)
+    excess = np.maximum(low - mid, mid - high).clip(min=0)
+    tolerance = 1e-6 * scale
+    ratio = float((excess / (high - low + tolerance)).max())
+    return int((excess > tolerance).any(axis=1).sum()), ratio
+
+
 def tick_jumps(values: np.ndarray, period_of: np.ndarray, periods: int) -> np.ndarray:
     """Per action period, the largest tick-to-tick change of ``values`` (N, 3) (norm); a tick's
     change (from the tick before) counts in the period of the tick."""

@@ -16,7 +16,7 @@ pytestmark = pytest.mark.slow
 
 def test_gpu_pi05_script_runs_tiny_on_the_cpu(tmp_path):
     output = tmp_path / "gpu_pi05.json"
-    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl", "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}  # no tests/ on its path
     args = ["--tiny", "--output", str(output), "--sim-seconds", "6", "--train-steps", "1", "--repeats", "1"]
     proc = subprocess.run(
         [sys.executable, str(REPO / "benchmarks" / "gpu_pi05.py"), *args],

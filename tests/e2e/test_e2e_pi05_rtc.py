@@ -1,5 +1,5 @@
 """π0.5 with Real-Time Chunking end to end, through the stock CLIs: ``lerobot-train`` fine-tunes the
-tiny π0.5 (tests/helpers/tiny_pi05.py, as ``policy.pretrained_path``) for a few steps on the session's
+tiny π0.5 (lerobot_ff/tiny_pi05.py, as ``policy.pretrained_path``) for a few steps on the session's
 small simulation recording converted to splines, with configs/lerobot/train_pi05_spline.yaml; then
 ``lerobot-rollout`` runs it with sim_rollout_pi05_rtc_spline.yaml in real-time simulation for a few
 seconds, once with ``--inference.type=ff_rtc`` and once with the stock ``rtc``.
@@ -16,13 +16,14 @@ import re
 import numpy as np
 import pytest
 
-from tests.e2e.cli import CONFIGS, run_cli
-from tests.helpers.tiny_pi05 import (
+from lerobot_ff.benchmarks.seams import jerk_outliers
+from lerobot_ff.tiny_pi05 import (
     IMAGE_SIZE,
     INFERENCE_STEPS,
     TOKENIZER_MAX_LENGTH,
     make_tiny_pi05_checkpoint,
 )
+from tests.e2e.cli import CONFIGS, run_cli
 
 pytestmark = pytest.mark.slow
 
@@ -67,20 +68,6 @@ def trained(sim_dataset, tmp_path_factory):
     model = output / "checkpoints" / "last" / "pretrained_model"
     assert (model / "model.safetensors").is_file()
     return model, hub, work
-
-
-def jerk_outliers(t: np.ndarray, xdd: np.ndarray) -> tuple[int, float]:
-    """(ticks whose jerk leaves its neighbours' range, largest ratio to that range) of a reference
-    linear acceleration ``xdd`` (N, 3) m/s^2 sampled at times ``t`` (N,) s. (The angular part is
-    not piecewise linear in time: the spline runs on rotation vectors.)"""
-    jerk = np.diff(xdd, axis=0) / np.diff(t)[:, None]  # (N-1, 3) m/s^3
-    scale = np.abs(jerk).max() + 1e-12
-    left, mid, right = jerk[:-4], jerk[2:-2], jerk[4:]  # neighbours two ticks away: across a knot
-    low, high = np.minimum(left, right), np.maximum(left, right)
-    excess = np.maximum(low - mid, mid - high).clip(min=0)
-    tolerance = 1e-6 * scale
-    ratio = float((excess / (high - low + tolerance)).max())
-    return int((excess > tolerance).any(axis=1).sum()), ratio
 
 
 @pytest.mark.parametrize("engine", ["ff_rtc", "rtc"])
