@@ -14,21 +14,21 @@ _hosts = itertools.count(1)
 
 @pytest.fixture(scope="session")
 def sim_dataset(tmp_path_factory):
-    """A small recorded dataset and its spline conversion (tests/sim_dataset.py), once per session."""
-    from tests.sim_dataset import record_sim_dataset
+    """A small recorded dataset and its spline conversion (tests/helpers/sim_dataset.py), once per session."""
+    from tests.helpers.sim_dataset import record_sim_dataset
 
     return record_sim_dataset(tmp_path_factory.mktemp("sim_dataset"))
 
 
 @pytest.fixture
 def fake_ur(monkeypatch):
-    """A FakeUR (tests/robots/fake_rtde.py) at a fresh address, its TCP at ``fake_rtde.START_POSE``;
+    """A FakeUR (tests/fakes/fake_rtde.py) at a fresh address, its TCP at ``fake_rtde.START_POSE``;
     the fake ur_rtde pair is patched into the installed ``rtde_control``/``rtde_receive``, so the
     driver's lazily imported ur_rtde classes talk to it (from a forked control process too, once
     ``robot.serve()`` runs: tests.helpers.robots.rtde_robot calls it for ``control_process=True``)."""
     rtde_control = pytest.importorskip("rtde_control")
     rtde_receive = pytest.importorskip("rtde_receive")
-    from tests.robots.fake_rtde import ROBOTS, FakeUR, RTDEControlInterface, RTDEReceiveInterface
+    from tests.fakes.fake_rtde import ROBOTS, FakeUR, RTDEControlInterface, RTDEReceiveInterface
 
     monkeypatch.setattr(rtde_control, "RTDEControlInterface", RTDEControlInterface)
     monkeypatch.setattr(rtde_receive, "RTDEReceiveInterface", RTDEReceiveInterface)

@@ -253,3 +253,29 @@ def test_the_rules_read_the_real_imports():
     assert "lerobot_ff.rendezvous" in names
     assert "lerobot_ff.robots.ur_ff.dataset_hooks" in names  # from . import dataset_hooks
     assert sum(layer_of(module_name(path)) in ALLOWED for path in MODULES) > 50
+
+
+REPO = PACKAGE.parent
+TESTS = REPO / "tests"
+
+
+def test_nothing_outside_tests_imports_test_code():
+    outside = [*MODULES, *sorted((REPO / "benchmarks").glob("*.py"))]
+    found = [
+        f"{path.relative_to(REPO)} imports {name}"
+        for path in outside
+        for name in imports_of(path.read_text(), module_name(path) if path.is_relative_to(PACKAGE) else "")
+        if name.split(".")[0] == "tests"
+    ]
+    assert not found, "\n".join(found)
+
+
+def test_the_helpers_and_fakes_import_no_test_folder():
+    shared = sorted((TESTS / "helpers").glob("*.py")) + sorted((TESTS / "fakes").glob("*.py"))
+    found = [
+        f"{path.relative_to(REPO)} imports {name}"
+        for path in shared
+        for name in imports_of(path.read_text(), "")
+        if name.split(".")[0] == "tests" and name.split(".")[1:2] not in (["helpers"], ["fakes"], [])
+    ]
+    assert not found, "\n".join(found)

@@ -34,10 +34,10 @@ print(json.dumps({
 """
 
 
-def _run_fresh(script: str) -> str:
+def _run_fresh(script: str, *args: str) -> str:
     # A fresh interpreter started outside the source tree, as the stock CLIs would run.
     result = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, check=True, cwd="/"
+        [sys.executable, "-c", script, *args], capture_output=True, text=True, check=True, cwd="/"
     )
     return result.stdout.strip().splitlines()[-1]
 
@@ -87,9 +87,10 @@ def test_the_cli_and_every_subcommands_arguments_import_nothing_heavy():
 
 
 REGISTERED_LATER = """
-import json, sys
+import importlib, json, sys
 import lerobot_ff
 loaded = sorted(m for m in sys.modules if m.startswith(("torch", "lerobot.")))
+importlib.import_module(sys.argv[1])
 from lerobot.robots.config import RobotConfig
 from lerobot.teleoperators.config import TeleoperatorConfig
 from lerobot.envs.configs import EnvConfig
@@ -104,8 +105,10 @@ print(json.dumps({
 """
 
 
-def test_import_registers_each_type_once_its_lerobot_registry_is_imported():
-    found = json.loads(_run_fresh(REGISTERED_LATER))
+# lerobot.processor first: its import runs lerobot.teleoperators' (and so that hook) midway.
+@pytest.mark.parametrize("first", ["lerobot.robots", "lerobot.processor"])
+def test_import_registers_each_type_once_its_lerobot_registry_is_imported(first):
+    found = json.loads(_run_fresh(REGISTERED_LATER, first))
     assert found["loaded_by_import"] == []
     for kind, names in EXPECTED_TYPES.items():
         assert set(names) <= set(found[kind]), f"{kind}: {found[kind]}"

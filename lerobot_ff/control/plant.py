@@ -1,7 +1,7 @@
 """A second-order Cartesian robot model and a :class:`Driver` on it (no hardware, no MuJoCo).
 
 Used by the control benchmark and by hardware-free tests (the fake ur_rtde in
-``tests/robots/fake_rtde.py`` wraps the same plant). The robot is a velocity-controlled arm:
+``tests/fakes/fake_rtde.py`` wraps the same plant). The robot is a velocity-controlled arm:
 its TCP twist follows the commanded twist through a first-order loop of bandwidth
 ``bandwidth_hz`` with the commanded acceleration cap (UR speedL), so the position is second
 order. External wrenches do not move it (position-controlled robots are stiff); they are what

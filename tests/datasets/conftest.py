@@ -2,7 +2,7 @@
 
 import pytest
 
-from tests.datasets.pose_datasets import build_dataset
+from tests.helpers.pose_datasets import build_dataset
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_ff.cli import main
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.trajectory import unwrap_rotvec
-from tests.datasets.pose_datasets import (
+from tests.helpers.pose_datasets import (
     FPS,
     build_dataset,
     decode_labels,

@@ -13,7 +13,7 @@ from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.datasets.errors import DatasetConversionError
-from tests.datasets.pose_datasets import episode_actions, tree_digest
+from tests.helpers.pose_datasets import episode_actions, tree_digest
 
 
 def two_episodes() -> list[np.ndarray]:

@@ -8,7 +8,7 @@ from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.datasets.errors import DatasetConversionError
-from tests.datasets.pose_datasets import episode_actions, write_reference_log
+from tests.helpers.pose_datasets import episode_actions, write_reference_log
 
 REPO_ID = "test/ur_ff_pose"
 PHASES = (0.5, 1.5)  # two episodes whose paths lie centimetres apart

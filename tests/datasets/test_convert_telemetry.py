@@ -6,7 +6,7 @@ from lerobot_ff.contracts import telemetry_path
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.trajectory import SplineReference, unwrap_rotvec
-from tests.datasets.pose_datasets import (
+from tests.helpers.pose_datasets import (
     FPS,
     decode_labels,
     episode_actions,

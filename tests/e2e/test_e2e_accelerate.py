@@ -14,9 +14,9 @@ import socket
 import numpy as np
 import pytest
 
-from tests.e2e.cli import BIN, CONFIGS, run_cli
 from tests.e2e.tiny_act import TINY_ACT
-from tests.sim_dataset import CAMERA_SIZE
+from tests.helpers.cli import BIN, CONFIGS, run_cli
+from tests.helpers.sim_dataset import CAMERA_SIZE
 
 pytestmark = pytest.mark.slow
 PROCESSES = 2

@@ -8,7 +8,7 @@ from pathlib import Path
 import draccus
 import pytest
 
-from tests.e2e.cli import CONFIGS
+from tests.helpers.cli import CONFIGS
 
 TELEOP_PORT = "--teleop.port=/dev/ttyUSB0"  # the OMY-L100 port has no default
 

@@ -1,6 +1,6 @@
 """The control-rate logs of a ur_ff recording through LeRobot's own dataset tools (issue 14).
 
-A small simulated recording (tests/sim_dataset.py: ur_ff on MuJoCo through LeRobot's ``record()``,
+A small simulated recording (tests/helpers/sim_dataset.py: ur_ff on MuJoCo through LeRobot's ``record()``,
 two episodes) is edited by the installed ``lerobot-edit-dataset`` (delete_episodes to a new root
 and in place, split, merge), which writes none of ``meta/ff_telemetry``; ``lerobot-ff convert``
 (finding the logs by content in ``--telemetry-from`` folders and ``<root>_old``) and
@@ -24,8 +24,8 @@ from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.datasets.errors import DatasetConversionError
 from lerobot_ff.datasets.source import load_source
 from lerobot_ff.datasets.telemetry import REFERENCE_TOLERANCE_M
-from tests.datasets.pose_datasets import decode_labels, episode_labels
-from tests.e2e.cli import run_cli
+from tests.helpers.cli import run_cli
+from tests.helpers.pose_datasets import decode_labels, episode_labels
 
 pytestmark = pytest.mark.slow
 

@@ -23,7 +23,7 @@ from lerobot_ff.tiny_pi05 import (
     TOKENIZER_MAX_LENGTH,
     make_tiny_pi05_checkpoint,
 )
-from tests.e2e.cli import CONFIGS, run_cli
+from tests.helpers.cli import CONFIGS, run_cli
 
 pytestmark = pytest.mark.slow
 
@@ -40,7 +40,7 @@ TINY_CONFIG = (  # the tiny checkpoint's settings, which the YAML's policy.type=
 @pytest.fixture(scope="module")
 def trained(sim_dataset, tmp_path_factory):
     """(fine-tuned pretrained_model dir, hub cache, work dir)."""
-    from tests.sim_dataset import CAMERA_SIZE
+    from tests.helpers.sim_dataset import CAMERA_SIZE
 
     work = tmp_path_factory.mktemp("pi05_rtc")
     base = make_tiny_pi05_checkpoint(work, cameras={"front": CAMERA_SIZE})

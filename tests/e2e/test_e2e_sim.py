@@ -21,8 +21,8 @@ import yaml
 
 from lerobot_ff.contracts import ACTION_KEYS
 from lerobot_ff.policy_provenance import read_policy_provenance
-from tests.e2e.cli import CONFIGS, run_cli
 from tests.e2e.tiny_act import TINY_ACT
+from tests.helpers.cli import CONFIGS, run_cli
 
 pytestmark = pytest.mark.slow
 

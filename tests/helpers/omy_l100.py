@@ -1,5 +1,5 @@
 """The OMY-L100 leader's test helpers: a physical model of the arm on the fake Dynamixel bus
-(tests/teleoperators/omy_l100/fake_dynamixel.py), test poses, and a calibration run on it."""
+(tests/fakes/fake_dynamixel.py), test poses, and a calibration run on it."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 
 from lerobot_ff.teleoperators.omy_l100 import OmyL100, OmyL100Config
 from lerobot_ff.teleoperators.omy_l100.bus import ARM_JOINTS, MOTOR_MODELS, TRIGGER
-from tests.teleoperators.omy_l100.fake_dynamixel import ADDR_HOMING_OFFSET, FakeDynamixelBus
+from tests.fakes.fake_dynamixel import ADDR_HOMING_OFFSET, FakeDynamixelBus
 
 TICKS_PER_RAD = 4096 / (2 * math.pi)
 

@@ -1,6 +1,6 @@
 """The one place lerobot-ff patches LeRobot: the LeRobotDataset hooks that delimit telemetry episodes.
 Their wrapped methods and the attributes they read are pinned here against the installed LeRobot
-(as tests/robots/fake_rtde.py's signatures are against ur_rtde), and another LeRobot is refused."""
+(as tests/fakes/fake_rtde.py's signatures are against ur_rtde), and another LeRobot is refused."""
 
 import inspect
 from importlib import metadata

@@ -27,8 +27,8 @@ from lerobot_ff.control import ControlLoopError, DriverError, Limit
 from lerobot_ff.datasets import read_provenance
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff.reach_check import WorkspaceReachError
+from tests.fakes.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
 from tests.helpers.robots import pose_action, pose_of, rtde_robot, send_ramp, wait_for
-from tests.robots.fake_rtde import RTDEControlInterface, RTDEReceiveInterface
 
 FPS = 30.0
 

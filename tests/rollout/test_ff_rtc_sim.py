@@ -17,7 +17,7 @@ import torch
 from lerobot_ff.rollout.engine import FFRTCInferenceEngine
 from lerobot_ff.rollout.queue import FFActionQueue
 from lerobot_ff.tiny_pi05 import shrunk_pi05, use_hub_cache
-from tests.e2e.cli import CONFIGS
+from tests.helpers.cli import CONFIGS
 
 pytestmark = pytest.mark.slow
 

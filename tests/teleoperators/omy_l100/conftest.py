@@ -8,8 +8,8 @@ import pytest
 import serial
 
 from lerobot_ff.teleoperators.omy_l100 import OmyL100, OmyL100Config
+from tests.fakes.fake_dynamixel import FakeDynamixelBus, FakeSerial, omy_l100_motors
 from tests.helpers.omy_l100 import FakeArm, calibrated_config
-from tests.teleoperators.omy_l100.fake_dynamixel import FakeDynamixelBus, FakeSerial, omy_l100_motors
 
 
 @pytest.fixture

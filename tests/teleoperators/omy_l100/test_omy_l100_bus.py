@@ -17,8 +17,8 @@ from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100 import bus as omy_bus
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot
+from tests.fakes.fake_dynamixel import ADDR_TORQUE_ENABLE, INST_PING, omy_l100_motors
 from tests.helpers.omy_l100 import ONE_TICK_RAD, Q_A, Q_B, FakeArm, make_config
-from tests.teleoperators.omy_l100.fake_dynamixel import ADDR_TORQUE_ENABLE, INST_PING, omy_l100_motors
 
 ROBOT_POSE_A = np.array([0.4, 0.0, 0.3, np.pi, 0.0, 0.0])  # the config's calibration_robot_pose
 
@@ -76,7 +76,7 @@ def test_missing_motor_error_lists_missing_and_found(tmp_path, fake_bus):
 
 
 def test_wrong_model_error_names_the_motor(tmp_path, monkeypatch):
-    from tests.teleoperators.omy_l100.fake_dynamixel import FakeDynamixelBus, FakeSerial
+    from tests.fakes.fake_dynamixel import FakeDynamixelBus, FakeSerial
 
     bus = FakeDynamixelBus(omy_l100_motors(id7=1200))
     import serial

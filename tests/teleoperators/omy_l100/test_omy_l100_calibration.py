@@ -12,6 +12,13 @@ import pytest
 from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100.bus import read_joints
 from lerobot_ff.teleoperators.omy_l100.mapping import pose_distance
+from tests.fakes.fake_dynamixel import (
+    ADDR_CURRENT_LIMIT,
+    ADDR_DRIVE_MODE,
+    ADDR_HOMING_OFFSET,
+    ADDR_OPERATING_MODE,
+    ADDR_RETURN_DELAY_TIME,
+)
 from tests.helpers.omy_l100 import (
     ONE_TICK_RAD,
     Q_A,
@@ -21,13 +28,6 @@ from tests.helpers.omy_l100 import (
     calibrate_with,
     calibrated_config,
     make_config,
-)
-from tests.teleoperators.omy_l100.fake_dynamixel import (
-    ADDR_CURRENT_LIMIT,
-    ADDR_DRIVE_MODE,
-    ADDR_HOMING_OFFSET,
-    ADDR_OPERATING_MODE,
-    ADDR_RETURN_DELAY_TIME,
 )
 
 ROBOT_POSE_A = np.array([0.4, 0.0, 0.3, np.pi, 0.0, 0.0])  # the config's calibration_robot_pose

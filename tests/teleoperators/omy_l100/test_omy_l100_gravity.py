@@ -22,13 +22,13 @@ from lerobot_ff.teleoperators.omy_l100.kinematics import (
     LINK_MASSES_KG,
     gravity_torques,
 )
-from tests.helpers.omy_l100 import Q_A, FakeArm, calibrated_config
-from tests.teleoperators.omy_l100.fake_dynamixel import (
+from tests.fakes.fake_dynamixel import (
     ADDR_GOAL_CURRENT,
     ADDR_OPERATING_MODE,
     ADDR_TORQUE_ENABLE,
     INST_SYNC_WRITE,
 )
+from tests.helpers.omy_l100 import Q_A, FakeArm, calibrated_config
 
 RNG = np.random.default_rng(11)
 # e-Manual figures the expected currents are built from (N·m/A, A per unit): XH540-W150 joints 1-3

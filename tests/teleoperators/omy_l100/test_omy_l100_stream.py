@@ -16,8 +16,8 @@ from lerobot_ff.teleoperators.omy_l100 import OmyL100
 from lerobot_ff.teleoperators.omy_l100.kinematics import handle_pose
 from lerobot_ff.teleoperators.omy_l100.mapping import map_to_robot
 from lerobot_ff.trajectory.so3 import rotvec_difference
+from tests.fakes.fake_rtde import START_POSE
 from tests.helpers.omy_l100 import Q_A, calibrated_config
-from tests.robots.fake_rtde import START_POSE
 
 AMPLITUDE_RAD = np.array([0.4, 0.3, -0.4, 0.0, 0.6, 0.0])
 FREQUENCY_HZ = 1.0
