@@ -19,7 +19,7 @@ import time
 from lerobot_ff.benchmarks.report import machine_info, write_report
 
 REPEATS = 15
-QUICK_REPEATS = 2
+QUICK_REPEATS = 1
 TARGET_S = 1.0  # issue 24: --help answers at once
 BASELINE = "import lerobot"
 

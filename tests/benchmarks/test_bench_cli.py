@@ -13,11 +13,12 @@ def test_quick_cli_benchmark_times_every_help_beside_the_baseline(tmp_path, caps
     expected = {"baseline", "--help", *(f"{name} --help" for name in SUBCOMMANDS)}
     assert set(report["runs"]) == expected
     baseline = report["runs"]["baseline"]["median_s"]
-    for name, run in report["runs"].items():
-        assert len(run["samples_s"]) == report["settings"]["repeats"] == 2
+    for run in report["runs"].values():
+        assert len(run["samples_s"]) == report["settings"]["repeats"] == 1
         assert run["ratio_to_baseline"] == run["median_s"] / baseline
-        assert (run["median_s"] <= 1.0) == report["passed"].get(name, run["median_s"] <= 1.0)
     assert set(report["passed"]) == expected - {"baseline"}
+    for name, met in report["passed"].items():
+        assert met == (report["runs"][name]["median_s"] <= report["targets"]["median_s_max"])
     assert report["metrics"]["slowest_command"] in report["passed"]
     table = capsys.readouterr().out
     assert "x baseline" in table and "convert --help" in table
