@@ -18,12 +18,12 @@ __version__ = "0.1.0"
 # LeRobot's pi05 is imported).
 from lerobot_ff import processors  # noqa: E402,F401
 from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
-from lerobot_ff.policy_provenance import install_when_training_loads  # noqa: E402
+from lerobot_ff.policy_provenance import install_when_loaded  # noqa: E402
 from lerobot_ff.preflight import install_when_pi05_loads  # noqa: E402
 from lerobot_ff.robots import ur_ff  # noqa: E402,F401
 from lerobot_ff.rollout.hook import install_when_rollout_loads  # noqa: E402
 from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401
 
 install_when_rollout_loads()
-install_when_training_loads()
+install_when_loaded()
 install_when_pi05_loads()

@@ -80,10 +80,12 @@ def read_provenance_file(root: str | Path) -> dict | None:
         ValueError: the sidecar is not a JSON object (named, with the parser's reason).
     """
     path = Path(root) / PROVENANCE_PATH
-    if not path.is_file():
-        return None
+    return _read_json_object(path) if path.is_file() else None
+
+
+def _read_json_object(path: Path) -> dict:
     try:
-        provenance = json.loads(path.read_text())
+        provenance = json.loads(Path(path).read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path} is not valid JSON: {exc}") from exc
     if not isinstance(provenance, dict):
@@ -91,14 +93,101 @@ def read_provenance_file(root: str | Path) -> dict | None:
     return provenance
 
 
-def write_provenance_file(root: str | Path, provenance: Mapping) -> Path:
-    """Write ``provenance`` as the sidecar of the dataset at ``root`` (whole, or not at all)."""
-    path = Path(root) / PROVENANCE_PATH
+def write_provenance_file(root: str | Path, provenance: Mapping, relative: str = PROVENANCE_PATH) -> Path:
+    """Write ``provenance`` as the sidecar of the dataset at ``root`` (whole, or not at all); with
+    ``relative=CHECKPOINT_PROVENANCE_FILE``, that of the checkpoint folder ``root``."""
+    path = Path(root) / relative
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{path.name}.partial")
     partial.write_text(json.dumps(provenance, indent=2) + "\n")
     partial.replace(path)
     return path
+
+
+CHECKPOINT_PROVENANCE_FILE = "lerobot_ff.json"
+"""A policy checkpoint's provenance, beside its ``config.json`` in the ``pretrained_model`` folder
+(or at the root of its hub repo): the training dataset's sidecar without its episode bookkeeping,
+plus ``dataset``. Stock LeRobot loads the folder without reading it (docs/ARCHITECTURE.md)."""
+
+LEGACY_PROVENANCE_STEP = "ff_policy_provenance"
+"""The processor step older checkpoints carry their provenance in (``policy_preprocessor.json``)."""
+
+POLICY_PREPROCESSOR_FILE = "policy_preprocessor.json"  # LeRobot's POLICY_PREPROCESSOR_DEFAULT_NAME + .json
+
+
+class PolicyProvenanceUnavailable(FileNotFoundError):
+    """A policy's checkpoint, and so its provenance, cannot be read on this machine."""
+
+
+def read_policy_provenance(
+    source: str | Path, *, revision: str | None = None, cache_dir: str | Path | None = None
+) -> dict | None:
+    """The provenance of the policy at ``source``; None when it carries none (trained without
+    lerobot-ff, or on a dataset without a sidecar).
+
+    ``source`` is a checkpoint's ``pretrained_model`` folder, its :data:`CHECKPOINT_PROVENANCE_FILE`
+    itself, or a hub repo id (read through the hub cache, which ``HF_HUB_OFFLINE`` confines it to). A
+    checkpoint without the file is read from the :data:`LEGACY_PROVENANCE_STEP` of its preprocessor.
+
+    Raises:
+        PolicyProvenanceUnavailable: no such folder or file here, the repo (or, offline, the files)
+            not in the hub cache, or a folder that is not a policy checkpoint.
+        ValueError: the provenance file or the preprocessor config is not a JSON object.
+    """
+    path = Path(source)
+    if path.is_file():
+        return _read_json_object(path)
+    if path.is_dir():
+        if (path / CHECKPOINT_PROVENANCE_FILE).is_file():
+            return _read_json_object(path / CHECKPOINT_PROVENANCE_FILE)
+        if not (path / POLICY_PREPROCESSOR_FILE).is_file():
+            raise PolicyProvenanceUnavailable(
+                f"{path} holds neither {CHECKPOINT_PROVENANCE_FILE} nor {POLICY_PREPROCESSOR_FILE}: "
+                "not a LeRobot policy checkpoint folder"
+            )
+        return _legacy_step_provenance(path / POLICY_PREPROCESSOR_FILE)
+    return _read_hub_provenance(str(source), revision, cache_dir)
+
+
+def _legacy_step_provenance(preprocessor_file: Path) -> dict | None:
+    for step in _read_json_object(preprocessor_file).get("steps", []):
+        if step.get("registry_name") == LEGACY_PROVENANCE_STEP:
+            return step.get("config", {}).get("provenance")
+    return None
+
+
+def _read_hub_provenance(repo_id: str, revision: str | None, cache_dir) -> dict | None:
+    # huggingface_hub (23 ms to import) only for a hub repo id: the math layers import contracts.
+    from huggingface_hub import hf_hub_download
+    from huggingface_hub.errors import EntryNotFoundError, HFValidationError, LocalEntryNotFoundError
+
+    def fetch(filename: str) -> Path | None | PolicyProvenanceUnavailable:
+        """The file's local path; None: the repo has no such file; the error: it cannot be told."""
+        try:
+            return Path(hf_hub_download(repo_id, filename, revision=revision, cache_dir=cache_dir))
+        except HFValidationError as exc:
+            return PolicyProvenanceUnavailable(
+                f"{repo_id} is no folder or file on this machine, nor a hub repo id ({exc})"
+            )
+        except LocalEntryNotFoundError as exc:  # offline (HF_HUB_OFFLINE) and not in the cache
+            return PolicyProvenanceUnavailable(
+                f"{filename} of {repo_id} is not in the hub cache and the hub is offline ({exc})"
+            )
+        except EntryNotFoundError:  # the repo exists and has no such file
+            return None
+        except OSError as exc:  # the repo does not exist, no connection
+            return PolicyProvenanceUnavailable(f"{filename} of {repo_id} cannot be read: {exc}")
+
+    sidecar = fetch(CHECKPOINT_PROVENANCE_FILE)
+    if isinstance(sidecar, Path):
+        return _read_json_object(sidecar)
+    preprocessor = fetch(POLICY_PREPROCESSOR_FILE)
+    legacy = _legacy_step_provenance(preprocessor) if isinstance(preprocessor, Path) else None
+    if legacy is not None:
+        return legacy  # an old checkpoint's step (it never has the file)
+    if sidecar is None and not isinstance(preprocessor, PolicyProvenanceUnavailable):
+        return None  # the repo has neither: a policy trained without lerobot-ff
+    raise sidecar if isinstance(sidecar, PolicyProvenanceUnavailable) else preprocessor
 
 
 # --- the LeRobot release ----------------------------------------------------------------------------

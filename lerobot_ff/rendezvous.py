@@ -16,10 +16,11 @@ backend. So a device registers here when it connects and leaves when it disconne
 The ``LeRobotDataset`` hooks (:mod:`lerobot_ff.robots.ur_ff.dataset_hooks`) tell the connected
 robots (:func:`robots`) where a recording's episodes start and end.
 
-A policy's processor pipeline meets the robot here too: its provenance step
-(:class:`lerobot_ff.processors.provenance.PolicyProvenanceStep`, loaded with the checkpoint) calls
-:func:`join_policy` when it is built, and a robot asks :func:`policy` for the newest loaded one
-before it executes an action (``ur_ff``'s policy guard).
+A policy meets the robot here too: loading a checkpoint's preprocessor (the stock
+``make_pre_post_processors``), or configuring LeRobot's async-inference client for a policy that
+runs on a policy server, joins a :class:`LoadedPolicy` (:func:`join_policy`,
+:mod:`lerobot_ff.policy_provenance` installs both hooks), and a robot asks :func:`policy` for the
+newest one before it executes an action (``ur_ff``'s policy guard).
 
 Nothing here imports the project or LeRobot, so robots and teleoperators never import each other.
 Devices are held weakly (one dropped without ``disconnect()`` leaves by itself); a lock orders joins
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import threading
 import weakref
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 
@@ -40,9 +42,28 @@ class Teleoperator(Protocol):
         """``robot`` is connected in this process (``stream``: it takes ``feed_stream`` samples)."""
 
 
+@dataclass(eq=False)
+class LoadedPolicy:
+    """A policy this process runs: loaded here, or on a policy server (``remote``).
+
+    Attributes:
+        source: the checkpoint's ``pretrained_model`` folder or hub repo id, as the loader was given
+            it (remote: as the client names it, a path on the server's machine or a repo id).
+        remote: the policy runs on another process (LeRobot's async inference); the provenance is
+            read where this machine can (``source``, or a robot's own setting).
+        provenance: what the checkpoint carries (None: nothing, or not read yet for a remote one).
+        unavailable: why the provenance could not be read here (None: it was).
+    """
+
+    source: str
+    remote: bool = False
+    provenance: dict | None = None
+    unavailable: str | None = None
+
+
 _robots: list[tuple[weakref.ref, bool]] = []  # (robot, stream), in the order they joined
 _teleoperators: list[weakref.ref] = []
-_policies: list[weakref.ref] = []  # the provenance steps of loaded policies, oldest first
+_policies: list[weakref.ref] = []  # the LoadedPolicy records, oldest first (their loader holds them)
 _lock = threading.Lock()
 
 
@@ -84,15 +105,15 @@ def teleoperators() -> list[Any]:
         return _alive(_teleoperators)
 
 
-def join_policy(provenance_step: Any) -> None:
-    """A policy was loaded; ``provenance_step`` (held weakly) has its ``provenance`` (dict or None)."""
+def join_policy(loaded: LoadedPolicy) -> None:
+    """A policy was loaded; ``loaded`` is held weakly (whoever loaded the policy keeps it alive)."""
     with _lock:
-        _policies[:] = [ref for ref in _policies if _kept(ref, provenance_step)]
-        _policies.append(weakref.ref(provenance_step))
+        _policies[:] = [ref for ref in _policies if _kept(ref, loaded)]
+        _policies.append(weakref.ref(loaded))
 
 
-def policy() -> Any | None:
-    """The provenance step of the newest policy still loaded in this process, or None."""
+def policy() -> LoadedPolicy | None:
+    """The newest policy still loaded in this process, or None."""
     with _lock:
         alive = _alive(_policies)
     return alive[-1] if alive else None

@@ -1,31 +1,47 @@
-"""A checkpoint carries its dataset's provenance (``ff_policy_provenance`` in policy_preprocessor.json)
-and ``ur_ff`` checks it before a loaded policy's first action: the real LeRobot save/load path
-(``make_pre_post_processors(..., pretrained_path=...)``, what lerobot-rollout, lerobot-record and
-lerobot-eval call) and a real ``ur_ff`` on MuJoCo (lock-step)."""
+"""A checkpoint carries its dataset's provenance in ``pretrained_model/lerobot_ff.json``, loads in stock
+LeRobot without the plugin, and ``ur_ff`` checks it before a loaded policy's first action: the real
+training path (``save_checkpoint``, wrapped), the real load (``make_pre_post_processors(...,
+pretrained_path=...)``, what lerobot-rollout, lerobot-record and lerobot-eval call) and a real
+``ur_ff`` on MuJoCo (lock-step)."""
 
+import dataclasses
 import gc
 import inspect
 import json
 import logging
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
 
 import pytest
 
 from lerobot_ff import rendezvous
-from lerobot_ff.contracts import POSE_KEYS
+from lerobot_ff.contracts import (
+    CHECKPOINT_PROVENANCE_FILE,
+    POLICY_PREPROCESSOR_FILE,
+    POSE_KEYS,
+    PolicyProvenanceUnavailable,
+    read_policy_provenance,
+    write_provenance_file,
+)
 from lerobot_ff.policy_provenance import (
+    CLIENT_CONFIG_FIELDS,
+    CLIENT_MARK,
+    FROM_PRETRAINED_PARAMETERS,
     HOOK_MARK,
-    PREPROCESSOR_FILE,
+    LOAD_MARK,
     SAVE_CHECKPOINT_PARAMETERS,
     STEP_NAME,
     PolicyProvenanceStep,
-    attach_provenance,
     policy_provenance,
-    read_policy_provenance,
 )
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff import policy_guard as guard_module
 from lerobot_ff.robots.ur_ff.policy_guard import PolicyMismatchError
 from lerobot_ff.robots.ur_ff.recording import recording_settings
+from tests.helpers.checkpoints import save_checkpoint_as_training_does
 
 FPS = 15.0  # Hz
 
@@ -37,35 +53,32 @@ def no_policy_loaded():
     assert rendezvous.policy() is None
 
 
-def recorded_provenance(mode: str = "finite_difference") -> dict:
+def recorded_sidecar(mode: str = "finite_difference") -> dict:
+    """A dataset sidecar as ``ur_ff`` writes it when it records in ``mode``."""
     config = UrFfConfig(backend="mujoco", reference_mode=mode, action_fps=FPS)
-    return {
-        "action_space": "pose",
-        "recording": recording_settings(config),
-        "dataset": {"repo_id": "local/x"},
-    }
+    return {"action_space": "pose", "recording": {**recording_settings(config), "episodes": [0]}}
 
 
-def save_act_checkpoint(folder, provenance: dict | None, with_step: bool = True):
-    """A checkpoint's processor files as lerobot-train writes them: ACT's stock pipelines, plus the
-    provenance step (``with_step``; without it, a checkpoint from before lerobot-ff had one)."""
-    from lerobot.policies import make_pre_post_processors
-    from lerobot.policies.act.configuration_act import ACTConfig
-
-    config = ACTConfig(device="cpu")
-    preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats={})
-    if with_step:
-        attach_provenance(preprocessor, provenance)
-    preprocessor.save_pretrained(folder)
-    postprocessor.save_pretrained(folder)
-    return config
+def trained_checkpoint(tmp_path, name: str, sidecar: dict | None, **kwargs):
+    """The ``pretrained_model`` folder of a policy trained on a dataset whose sidecar is ``sidecar``."""
+    return save_checkpoint_as_training_does(tmp_path / name, tmp_path / f"{name}_dataset", sidecar, **kwargs)
 
 
-def load_processors(folder, config):
+def load_processors(folder):
     """What lerobot-rollout does with ``--policy.path``."""
+    from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies import make_pre_post_processors
 
-    return make_pre_post_processors(config, pretrained_path=str(folder))
+    return make_pre_post_processors(PreTrainedConfig.from_pretrained(folder), pretrained_path=str(folder))
+
+
+def legacy_checkpoint(folder, provenance: dict | None):
+    """A checkpoint as lerobot-ff wrote them before lerobot_ff.json: the provenance step at the end of
+    its preprocessor."""
+    preprocessor, _ = load_processors(folder)
+    preprocessor.steps = [*preprocessor.steps, PolicyProvenanceStep(provenance)]
+    preprocessor.save_pretrained(folder)
+    (folder / CHECKPOINT_PROVENANCE_FILE).unlink(missing_ok=True)
 
 
 def make_robot(tmp_path, mode: str, **overrides) -> UrFf:
@@ -85,32 +98,149 @@ def hold_action(robot: UrFf) -> dict:
     return {**{key: observation[key] for key in POSE_KEYS}, "gripper.pos": 0.0}
 
 
-def test_the_provenance_step_survives_save_and_the_stock_load(tmp_path):
-    provenance = recorded_provenance()
-    config = save_act_checkpoint(tmp_path, provenance)
-    saved = json.loads((tmp_path / PREPROCESSOR_FILE).read_text())
-    assert [step["registry_name"] for step in saved["steps"]][-1] == STEP_NAME
-    assert read_policy_provenance(tmp_path) == provenance
-    preprocessor, _ = load_processors(tmp_path, config)
+# --- the checkpoint ---------------------------------------------------------------------------------
+
+
+def test_training_writes_the_provenance_beside_the_configs_and_no_processor_step(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
+    expected = policy_provenance(tmp_path / "policy_dataset", "local/demos")
+    assert json.loads((model / CHECKPOINT_PROVENANCE_FILE).read_text()) == expected
+    assert (
+        expected["recording"]["reference_mode"] == "finite_difference"
+        and "episodes" not in expected["recording"]
+    )
+    steps = json.loads((model / POLICY_PREPROCESSOR_FILE).read_text())["steps"]
+    assert STEP_NAME not in [step.get("registry_name") for step in steps]
+    assert read_policy_provenance(model) == expected
+    assert read_policy_provenance(model / CHECKPOINT_PROVENANCE_FILE) == expected
+
+
+def test_training_on_a_dataset_without_a_sidecar_writes_no_provenance(tmp_path):
+    model = trained_checkpoint(tmp_path, "foreign", None)
+    assert not (model / CHECKPOINT_PROVENANCE_FILE).exists()
+    assert read_policy_provenance(model) is None
+
+
+def test_training_resumed_from_an_old_checkpoint_does_not_write_its_step_again(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar(), legacy_step=True)
+    steps = json.loads((model / POLICY_PREPROCESSOR_FILE).read_text())["steps"]
+    assert STEP_NAME not in [step.get("registry_name") for step in steps]
+    assert read_policy_provenance(model)["recording"]["reference_mode"] == "finite_difference"
+
+
+# A process with LeRobot and nothing of lerobot-ff: `-I -S` (no PYTHONPATH, no current directory, no
+# site processing, so no editable finder of the project's .pth), with site-packages alone on sys.path.
+# It loads the policy and its processors as LeRobot's policy_server does, and infers one action.
+STOCK_LOAD = r"""
+import importlib.util, json, sys
+sys.path.append(sys.argv[1])
+assert importlib.util.find_spec("lerobot_ff") is None and importlib.util.find_spec("lerobot_robot_ff") is None
+import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.policies import get_policy_class, make_pre_post_processors
+model = sys.argv[2]
+policy = get_policy_class(PreTrainedConfig.from_pretrained(model).type).from_pretrained(model)
+preprocessor, postprocessor = make_pre_post_processors(
+    policy.config,
+    pretrained_path=model,
+    preprocessor_overrides={
+        "device_processor": {"device": "cpu"},
+        "rename_observations_processor": {"rename_map": {}},
+    },
+    postprocessor_overrides={"device_processor": {"device": "cpu"}},
+)
+batch = {key: torch.zeros(feature.shape) for key, feature in policy.config.input_features.items()}
+with torch.no_grad():
+    action = postprocessor(policy.select_action(preprocessor(batch)))
+print(json.dumps({
+    "action_shape": list(action.shape),
+    "finite": bool(torch.isfinite(action).all()),
+    "lerobot_ff_imported": any(name.split(".")[0] in ("lerobot_ff", "lerobot_robot_ff") for name in sys.modules),
+}))
+"""
+
+
+def load_in_stock_lerobot(model) -> subprocess.CompletedProcess:
+    env = {"HF_HUB_OFFLINE": "1", "PATH": os.environ.get("PATH", ""), "HOME": os.environ.get("HOME", "/")}
+    return subprocess.run(
+        [sys.executable, "-I", "-S", "-c", STOCK_LOAD, sysconfig.get_paths()["purelib"], str(model)],
+        env=env,
+        cwd=model,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_a_fresh_checkpoint_loads_its_policy_and_processors_in_stock_lerobot_alone(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
+    loaded = load_in_stock_lerobot(model)
+    assert loaded.returncode == 0, loaded.stderr[-3000:]
+    result = json.loads(loaded.stdout.strip().splitlines()[-1])
+    assert result == {"action_shape": [1, 7], "finite": True, "lerobot_ff_imported": False}
+    # The same process refuses a checkpoint with the old step: the plugin is really absent there.
+    legacy_checkpoint(model, policy_provenance(tmp_path / "policy_dataset", "local/demos"))
+    refused = load_in_stock_lerobot(model)
+    assert refused.returncode != 0
+    assert f"Processor step '{STEP_NAME}' not found in registry" in refused.stderr
+
+
+def test_an_old_checkpoint_with_the_step_still_loads_with_the_plugin_and_is_read(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
+    provenance = read_policy_provenance(model)
+    legacy_checkpoint(model, provenance)
+    assert read_policy_provenance(model) == provenance  # read from the step
+    preprocessor, _ = load_processors(model)
     (step,) = [step for step in preprocessor.steps if isinstance(step, PolicyProvenanceStep)]
-    assert step.provenance == provenance
-    assert rendezvous.policy() is step  # the newest loaded policy, where ur_ff's guard finds it
     transition = {"observation": {"x": 1}}
     assert step(transition) is transition  # it changes nothing
+    assert rendezvous.policy().provenance == provenance  # where ur_ff's guard finds it
 
 
-def test_a_checkpoint_without_the_step_has_no_provenance_and_is_not_checked(tmp_path):
-    """Old checkpoints (before lerobot-ff, or of other projects) load as before: nothing to check."""
-    config = save_act_checkpoint(tmp_path, None, with_step=False)
-    assert read_policy_provenance(tmp_path) is None
-    preprocessor, _ = load_processors(tmp_path, config)
-    assert not any(isinstance(step, PolicyProvenanceStep) for step in preprocessor.steps)
-    assert rendezvous.policy() is None
+def test_loading_a_preprocessor_joins_the_rendezvous_with_its_provenance(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
+    processors = load_processors(model)
+    loaded = rendezvous.policy()
+    assert loaded.source == str(model) and not loaded.remote and loaded.unavailable is None
+    assert loaded.provenance == read_policy_provenance(model)
+    del processors, loaded
+    gc.collect()
+    assert rendezvous.policy() is None  # the pipeline keeps it; dropped, it leaves
+
+
+def hub_cache_with(tmp_path, repo_id: str, model, files: tuple[str, ...]):
+    """A hub cache (as huggingface_hub lays it out) holding ``files`` of the checkpoint ``model``."""
+    commit = "0" * 40
+    repo = tmp_path / "hub" / ("models--" + repo_id.replace("/", "--"))
+    snapshot = repo / "snapshots" / commit
+    snapshot.mkdir(parents=True)
+    for name in files:
+        shutil.copy(model / name, snapshot / name)
+    (repo / "refs").mkdir()
+    (repo / "refs" / "main").write_text(commit)
+    return tmp_path / "hub"
+
+
+def test_the_provenance_of_a_hub_repo_id_is_read_from_the_hub_cache_offline(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
+    expected = read_policy_provenance(model)
+    cache = hub_cache_with(
+        tmp_path, "user/fd_policy", model, (CHECKPOINT_PROVENANCE_FILE, POLICY_PREPROCESSOR_FILE)
+    )
+    assert read_policy_provenance("user/fd_policy", cache_dir=cache) == expected
+    # Offline, a cached repo without the file cannot tell whether the hub has it.
+    cache = hub_cache_with(tmp_path / "partial", "user/fd_policy", model, (POLICY_PREPROCESSOR_FILE,))
+    with pytest.raises(PolicyProvenanceUnavailable, match="not in the hub cache"):
+        read_policy_provenance("user/fd_policy", cache_dir=cache)
+    with pytest.raises(PolicyProvenanceUnavailable, match="not in the hub cache"):
+        read_policy_provenance("user/elsewhere", cache_dir=cache)
+    with pytest.raises(PolicyProvenanceUnavailable, match="nor a hub repo id"):
+        read_policy_provenance("/on/the/server/pretrained_model")
+    with pytest.raises(PolicyProvenanceUnavailable, match="not a LeRobot policy checkpoint folder"):
+        read_policy_provenance(tmp_path)
 
 
 def test_policy_provenance_drops_the_episode_bookkeeping(tmp_path):
-    from lerobot_ff.contracts import write_provenance_file
-
     recording = {**recording_settings(UrFfConfig(backend="mujoco")), "episodes": [0, 1]}
     write_provenance_file(
         tmp_path, {"action_space": "bspline", "episodes": {"0": {}}, "recording": recording}
@@ -119,6 +249,9 @@ def test_policy_provenance_drops_the_episode_bookkeeping(tmp_path):
     assert "episodes" not in provenance and "episodes" not in provenance["recording"]
     assert provenance["dataset"] == {"repo_id": "local/x", "root": str(tmp_path.resolve())}
     assert policy_provenance(tmp_path / "meta", "local/y") is None  # no sidecar: foreign data
+
+
+# --- the wrapped LeRobot functions ---------------------------------------------------------------------
 
 
 def test_save_checkpoint_of_lerobot_train_is_wrapped_and_its_signature_pinned():
@@ -130,14 +263,39 @@ def test_save_checkpoint_of_lerobot_train_is_wrapped_and_its_signature_pinned():
     assert getattr(lerobot_train.save_checkpoint, HOOK_MARK) is stock  # the name lerobot-train calls
 
 
+def test_the_processor_loader_is_wrapped_and_its_signature_pinned():
+    from lerobot.processor import PolicyProcessorPipeline
+    from lerobot.processor.pipeline import DataProcessorPipeline
+
+    stock = getattr(DataProcessorPipeline.from_pretrained.__func__, LOAD_MARK)
+    assert tuple(inspect.signature(stock).parameters)[1:] == FROM_PRETRAINED_PARAMETERS
+    assert getattr(PolicyProcessorPipeline.from_pretrained.__func__, LOAD_MARK) is stock  # an alias
+
+
+def test_the_async_client_config_is_wrapped_and_its_fields_pinned():
+    from lerobot.async_inference import robot_client
+    from lerobot.async_inference.configs import RobotClientConfig
+
+    stock = getattr(RobotClientConfig.__post_init__, CLIENT_MARK)
+    assert tuple(inspect.signature(stock).parameters) == ("self",)
+    assert tuple(field.name for field in dataclasses.fields(RobotClientConfig)) == CLIENT_CONFIG_FIELDS
+    # The client builds the robot from its config, in its own process (where the guard runs).
+    assert robot_client.RobotClientConfig is RobotClientConfig
+    assert "make_robot_from_config(config.robot)" in inspect.getsource(robot_client.RobotClient.__init__)
+
+
+# --- the guard on loaded policies -------------------------------------------------------------------
+
+
 def test_ur_ff_refuses_a_mismatched_policy_before_it_moves_and_runs_a_matched_one(tmp_path):
-    config = save_act_checkpoint(tmp_path / "fd_policy", recorded_provenance("finite_difference"))
+    fd_policy = trained_checkpoint(tmp_path, "fd_policy", recorded_sidecar("finite_difference"))
+    position_policy = trained_checkpoint(tmp_path, "position_policy", recorded_sidecar("position"))
     robot = make_robot(tmp_path, "position")
     robot.connect()
     try:
         action = hold_action(robot)
-        robot.send_action(action)  # no policy loaded in this process yet (or an earlier one that passed)
-        mismatched = load_processors(tmp_path / "fd_policy", config)
+        robot.send_action(action)  # no policy loaded in this process yet
+        mismatched = load_processors(fd_policy)
         t = robot.now()
         with pytest.raises(PolicyMismatchError, match="position-only") as refusal:
             robot.send_action(action)
@@ -146,8 +304,7 @@ def test_ur_ff_refuses_a_mismatched_policy_before_it_moves_and_runs_a_matched_on
         with pytest.raises(PolicyMismatchError):
             robot.send_action(action)  # and every time after
         del mismatched, refusal
-        save_act_checkpoint(tmp_path / "position_policy", recorded_provenance("position"))
-        matched = load_processors(tmp_path / "position_policy", config)  # the newest policy is checked
+        matched = load_processors(position_policy)  # the newest policy is checked
         assert robot.send_action(action)
         assert robot.now() > t
     finally:
@@ -156,12 +313,12 @@ def test_ur_ff_refuses_a_mismatched_policy_before_it_moves_and_runs_a_matched_on
 
 
 def test_the_ablation_flag_runs_a_mismatched_policy_with_a_warning(tmp_path, caplog):
-    config = save_act_checkpoint(tmp_path / "fd_policy", recorded_provenance("finite_difference"))
+    fd_policy = trained_checkpoint(tmp_path, "fd_policy", recorded_sidecar("finite_difference"))
     robot = make_robot(tmp_path, "position", allow_mismatched_policy=True)
     robot.connect()
     try:
         action = hold_action(robot)
-        processors = load_processors(tmp_path / "fd_policy", config)
+        processors = load_processors(fd_policy)
         with caplog.at_level(logging.WARNING, logger=guard_module.__name__):
             t = robot.now()
             robot.send_action(action)

@@ -19,8 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from lerobot_ff.contracts import ACTION_KEYS
-from lerobot_ff.policy_provenance import read_policy_provenance
+from lerobot_ff.contracts import ACTION_KEYS, read_policy_provenance
 from tests.e2e.cli import CONFIGS, run_cli
 from tests.e2e.tiny_act import TINY_ACT
 
@@ -235,7 +234,7 @@ def test_train_act_writes_a_checkpoint_for_ur_ff_features(checkpoint, recording)
     assert config["output_features"]["action"]["shape"] == [len(ACTION_KEYS)]
     train_config = json.loads((model / "train_config.json").read_text())
     assert Path(train_config["dataset"]["root"]) == recording.root
-    # The checkpoint carries how ur_ff recorded its dataset (policy_preprocessor.json), for the guard.
+    # The checkpoint carries how ur_ff recorded its dataset (lerobot_ff.json), for the guard.
     provenance = read_policy_provenance(model)
     assert provenance["action_space"] == "pose"
     assert provenance["recording"]["reference_mode"] == RECORD_CONFIG["robot"]["reference_mode"]

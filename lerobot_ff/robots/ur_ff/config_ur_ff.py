@@ -105,6 +105,10 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     # otherwise: robots/ur_ff/policy_guard.py). Exists to run the paper's ablation, a policy trained on
     # feedforward data rolled out position-only; never needed for a matched policy.
     allow_mismatched_policy: bool = False
+    # A policy on a policy server (LeRobot's async inference): its checkpoint's lerobot_ff.json copied
+    # here, its pretrained_model folder, or its hub repo id. None: read from the client's
+    # pretrained_name_or_path where this machine can (robots/ur_ff/policy_guard.py).
+    policy_provenance: str | None = None
 
     # Admittance gains: K (N/m, N m/rad), virtual mass (kg, kg m^2), damping (None: critical)
     stiffness_translation: float = 800.0

@@ -19,9 +19,14 @@ Differences that do not change what the actions mean (interpolation, acceleratio
 stiffness, mass) are returned for a warning. A policy without provenance (foreign data, or trained
 without lerobot-ff) is not refused: the caller warns once.
 
-:class:`PolicyGuard` applies the check in ``ur_ff.send_action`` to the newest policy loaded in the
-process (:func:`lerobot_ff.rendezvous.policy`), once per policy, before its first action moves the
-robot: the stock ``lerobot-record --policy.path`` and ``lerobot-rollout`` get it without changes.
+:class:`PolicyGuard` applies the check in ``ur_ff.send_action`` to the newest policy of the process
+(:func:`lerobot_ff.rendezvous.policy`), once per policy, before its first action moves the robot:
+the stock ``lerobot-record --policy.path``, ``lerobot-rollout`` and ``lerobot-eval`` load the policy's
+preprocessor, and LeRobot's async-inference client (``robot_client``) names the policy the server
+runs, in the robot's process (:mod:`lerobot_ff.policy_provenance` hooks both). A remote policy's
+provenance is read from what the client names (a folder on this machine, a hub repo id through the
+hub cache) or from ``UrFfConfig.policy_provenance``; where neither can be read the guard refuses and
+says how to pass it. :func:`lerobot_ff.contracts.read_policy_provenance` is the one reader.
 """
 
 from __future__ import annotations
@@ -31,6 +36,11 @@ import math
 import weakref
 
 from lerobot_ff import rendezvous
+from lerobot_ff.contracts import (
+    CHECKPOINT_PROVENANCE_FILE,
+    PolicyProvenanceUnavailable,
+    read_policy_provenance,
+)
 
 from .config_ur_ff import UrFfConfig
 from .recording import action_space_of, recording_settings
@@ -38,6 +48,7 @@ from .recording import action_space_of, recording_settings
 logger = logging.getLogger(__name__)
 
 OPT_IN = "--robot.allow_mismatched_policy=true"
+PROVENANCE_OPTION = "--robot.policy_provenance"
 RATE_TOLERANCE = 1e-6  # relative: a knot spacing of 1/30 s written as 0.0333... is the same rate
 WARNED_SETTINGS = (
     "interpolation",
@@ -161,19 +172,49 @@ def check_policy_matches(config: UrFfConfig, provenance: dict | None) -> list[st
     )
 
 
+def unreadable_policy(config: UrFfConfig, policy: rendezvous.LoadedPolicy, reason: str) -> list[str]:
+    """A policy whose provenance cannot be read here: refused, unless ``allow_mismatched_policy``.
+
+    Returns:
+        The warning to log under the opt-in.
+
+    Raises:
+        PolicyMismatchError: naming the policy, why, how to pass the provenance and the opt-in flag.
+    """
+    where = "on the policy server" if policy.remote else "in this process"
+    if config.allow_mismatched_policy:
+        return [f"running a policy whose provenance is unreadable (allow_mismatched_policy): {reason}"]
+    raise PolicyMismatchError(
+        f"ur_ff refuses to execute the policy {policy.source!r} ({where}): its provenance, the "
+        f"controller it was trained for, cannot be read on this machine: {reason}\n"
+        f"Copy the checkpoint's {CHECKPOINT_PROVENANCE_FILE} (in its pretrained_model folder) to this "
+        f"machine and pass {PROVENANCE_OPTION}=<that file>, or the checkpoint folder, or its hub repo "
+        f"id; or pass {OPT_IN} to run it unchecked."
+    )
+
+
 class PolicyGuard:
-    """Checks the newest policy loaded in this process against one robot's config, once per policy."""
+    """Checks the newest policy of this process against one robot's config, once per policy."""
 
     def __init__(self, config: UrFfConfig):
         self.config = config
-        self._checked: weakref.ref | None = None  # the provenance step last checked (and passed)
+        self._checked: weakref.ref | None = None  # the LoadedPolicy last checked (and passed)
 
     def check(self) -> None:
-        """Raise :class:`PolicyMismatchError` if the loaded policy must not run here; warn about the rest."""
-        step = rendezvous.policy()
-        if step is None or (self._checked is not None and self._checked() is step):
+        """Raise :class:`PolicyMismatchError` if the policy must not run here; warn about the rest."""
+        policy = rendezvous.policy()
+        if policy is None or (self._checked is not None and self._checked() is policy):
             return
-        notes = check_policy_matches(self.config, getattr(step, "provenance", None))
-        self._checked = weakref.ref(step)
+        provenance, unavailable = policy.provenance, policy.unavailable
+        if policy.remote and self.config.policy_provenance:  # what the user says the server runs
+            try:
+                provenance, unavailable = read_policy_provenance(self.config.policy_provenance), None
+            except (PolicyProvenanceUnavailable, ValueError) as exc:
+                unavailable = f"policy_provenance={self.config.policy_provenance!r}: {exc}"
+        if unavailable is not None:
+            notes = unreadable_policy(self.config, policy, unavailable)
+        else:
+            notes = check_policy_matches(self.config, provenance)
+        self._checked = weakref.ref(policy)
         for note in notes:
             logger.warning("ur_ff policy guard: %s", note)
