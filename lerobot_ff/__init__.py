@@ -2,10 +2,11 @@
 
 Importing this package registers every LeRobot type it provides (robot ``ur_ff``,
 teleoperators ``omy_l100`` and ``ff_scripted``, env ``ff_cube_in_hole``, processor steps
-``ff_delta_to_velocity``, ``ff_bspline`` and ``ff_policy_provenance``) and the rollout inference
-engine ``ff_rtc`` (registered once ``lerobot.rollout`` is imported; see
+``ff_delta_to_velocity``, ``ff_bspline`` and, for old checkpoints, ``ff_policy_provenance``) and the
+rollout inference engine ``ff_rtc`` (registered once ``lerobot.rollout`` is imported; see
 :mod:`lerobot_ff.rollout.hook`), makes ``lerobot-train`` checkpoints carry their dataset's
-provenance (:mod:`lerobot_ff.policy_provenance`, installed once ``lerobot.common.train_utils`` is
+provenance and tells ``ur_ff``'s policy guard which policy the process loads or the async client
+names (:mod:`lerobot_ff.policy_provenance`, each hook installed once its LeRobot module is
 imported) and installs the π0.5 preflight (:mod:`lerobot_ff.preflight`, once LeRobot's π0.5 is
 imported). Hardware SDKs and MuJoCo load only when used.
 """
@@ -13,9 +14,9 @@ imported). Hardware SDKs and MuJoCo load only when used.
 __version__ = "0.1.0"
 
 # Registration by import (the order is irrelevant): processor steps, robot, env, teleoperators,
-# the ff_rtc inference engine (deferred until lerobot.rollout is imported), the checkpoint provenance
-# (deferred until lerobot.common.train_utils is imported) and the pi0.5 preflight (deferred until
-# LeRobot's pi05 is imported).
+# the ff_rtc inference engine (deferred until lerobot.rollout is imported), the checkpoint
+# provenance and policy hooks (the training and async-client ones deferred until their LeRobot
+# module is imported) and the pi0.5 preflight (deferred until LeRobot's pi05 is imported).
 from lerobot_ff import processors  # noqa: E402,F401
 from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
 from lerobot_ff.policy_provenance import install_when_loaded  # noqa: E402

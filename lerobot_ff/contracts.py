@@ -1,5 +1,5 @@
 """The contracts every layer shares: action/observation keys, what a valid number and pose are, the
-files lerobot-ff writes beside a dataset (docs/ARCHITECTURE.md) and the LeRobot release whose
+files lerobot-ff writes beside a dataset and a checkpoint (docs/ARCHITECTURE.md) and the LeRobot release whose
 internals it wraps. The bottom layer: it imports nothing of lerobot_ff or LeRobot (torch tensors
 are recognised without importing torch)."""
 

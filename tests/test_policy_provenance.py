@@ -10,7 +10,6 @@ import inspect
 import json
 import logging
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -21,7 +20,6 @@ from lerobot_ff import rendezvous
 from lerobot_ff.contracts import (
     CHECKPOINT_PROVENANCE_FILE,
     POLICY_PREPROCESSOR_FILE,
-    POSE_KEYS,
     PolicyProvenanceUnavailable,
     read_policy_provenance,
     write_provenance_file,
@@ -41,9 +39,8 @@ from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.robots.ur_ff import policy_guard as guard_module
 from lerobot_ff.robots.ur_ff.policy_guard import PolicyMismatchError
 from lerobot_ff.robots.ur_ff.recording import recording_settings
-from tests.helpers.checkpoints import save_checkpoint_as_training_does
-
-FPS = 15.0  # Hz
+from tests.helpers.checkpoints import FPS, hub_cache_with, recorded_sidecar, trained_checkpoint
+from tests.helpers.robots import pose_action, pose_of, sim_robot
 
 
 @pytest.fixture(autouse=True)
@@ -51,17 +48,6 @@ def no_policy_loaded():
     """Policies of earlier tests are gone (the rendezvous holds them weakly), so ``ur_ff`` checks this test's."""
     gc.collect()
     assert rendezvous.policy() is None
-
-
-def recorded_sidecar(mode: str = "finite_difference") -> dict:
-    """A dataset sidecar as ``ur_ff`` writes it when it records in ``mode``."""
-    config = UrFfConfig(backend="mujoco", reference_mode=mode, action_fps=FPS)
-    return {"action_space": "pose", "recording": {**recording_settings(config), "episodes": [0]}}
-
-
-def trained_checkpoint(tmp_path, name: str, sidecar: dict | None, **kwargs):
-    """The ``pretrained_model`` folder of a policy trained on a dataset whose sidecar is ``sidecar``."""
-    return save_checkpoint_as_training_does(tmp_path / name, tmp_path / f"{name}_dataset", sidecar, **kwargs)
 
 
 def load_processors(folder):
@@ -82,20 +68,13 @@ def legacy_checkpoint(folder, provenance: dict | None):
 
 
 def make_robot(tmp_path, mode: str, **overrides) -> UrFf:
-    config = UrFfConfig(
-        backend="mujoco",
-        sim_seed=0,
-        reference_mode=mode,
-        action_fps=FPS,
-        calibration_dir=tmp_path / "calibration",
-        **overrides,
+    return sim_robot(
+        reference_mode=mode, action_fps=FPS, calibration_dir=tmp_path / "calibration", **overrides
     )
-    return UrFf(config)
 
 
 def hold_action(robot: UrFf) -> dict:
-    observation = robot.get_observation()
-    return {**{key: observation[key] for key in POSE_KEYS}, "gripper.pos": 0.0}
+    return pose_action(pose_of(robot.get_observation()), 0.0)
 
 
 # --- the checkpoint ---------------------------------------------------------------------------------
@@ -208,19 +187,6 @@ def test_loading_a_preprocessor_joins_the_rendezvous_with_its_provenance(tmp_pat
     assert rendezvous.policy() is None  # the pipeline keeps it; dropped, it leaves
 
 
-def hub_cache_with(tmp_path, repo_id: str, model, files: tuple[str, ...]):
-    """A hub cache (as huggingface_hub lays it out) holding ``files`` of the checkpoint ``model``."""
-    commit = "0" * 40
-    repo = tmp_path / "hub" / ("models--" + repo_id.replace("/", "--"))
-    snapshot = repo / "snapshots" / commit
-    snapshot.mkdir(parents=True)
-    for name in files:
-        shutil.copy(model / name, snapshot / name)
-    (repo / "refs").mkdir()
-    (repo / "refs" / "main").write_text(commit)
-    return tmp_path / "hub"
-
-
 def test_the_provenance_of_a_hub_repo_id_is_read_from_the_hub_cache_offline(tmp_path):
     model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
     expected = read_policy_provenance(model)
@@ -273,15 +239,19 @@ def test_the_processor_loader_is_wrapped_and_its_signature_pinned():
 
 
 def test_the_async_client_config_is_wrapped_and_its_fields_pinned():
-    from lerobot.async_inference import robot_client
+    import importlib.util
+    from pathlib import Path
+
     from lerobot.async_inference.configs import RobotClientConfig
 
     stock = getattr(RobotClientConfig.__post_init__, CLIENT_MARK)
     assert tuple(inspect.signature(stock).parameters) == ("self",)
     assert tuple(field.name for field in dataclasses.fields(RobotClientConfig)) == CLIENT_CONFIG_FIELDS
-    # The client builds the robot from its config, in its own process (where the guard runs).
-    assert robot_client.RobotClientConfig is RobotClientConfig
-    assert "make_robot_from_config(config.robot)" in inspect.getsource(robot_client.RobotClient.__init__)
+    # The client builds the robot from that config, in its own process (where the guard runs). Read,
+    # not imported: importing robot_client reconfigures logging and writes logs/ into the working dir.
+    client = Path(importlib.util.find_spec("lerobot.async_inference.robot_client").origin).read_text()
+    assert "from .configs import RobotClientConfig" in client
+    assert "self.robot = make_robot_from_config(config.robot)\n        self.robot.connect()" in client
 
 
 # --- the guard on loaded policies -------------------------------------------------------------------

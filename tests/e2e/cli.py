@@ -21,6 +21,7 @@ def run_cli(
     timeout_s: float = 300.0,
     fails: bool = False,
     tiny_pi05_hub: Path | None = None,
+    python_module: bool = False,
 ) -> str:
     """Run console script ``name`` with ``args`` in ``cwd`` offline and headless; returns its output
     (stdout and stderr). A non-zero exit fails the test with the end of that output (``fails``: a
@@ -28,7 +29,8 @@ def run_cli(
 
     With ``tiny_pi05_hub`` (the hub cache of tests/helpers/tiny_pi05.py) the script runs through
     ``python -m tests.helpers.tiny_pi05``: the stock entry point with the tiny π0.5 sizes in place
-    and the stand-in tokenizer found in that cache."""
+    and the stand-in tokenizer found in that cache. ``python_module``: ``name`` is a module run as
+    ``python -m name`` (LeRobot's async-inference client and server have no console script)."""
     env = {
         **os.environ,
         "HF_HUB_OFFLINE": "1",
@@ -36,7 +38,7 @@ def run_cli(
         "WANDB_MODE": "disabled",
         "HF_LEROBOT_HOME": str(cwd / "hf_lerobot_home"),
     }
-    command = [str(BIN / name)]
+    command = [sys.executable, "-m", name] if python_module else [str(BIN / name)]
     if tiny_pi05_hub is not None:
         env["HF_HUB_CACHE"] = str(tiny_pi05_hub)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))

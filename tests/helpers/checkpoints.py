@@ -5,6 +5,7 @@ statistics, and a train config naming a dataset folder that holds only the prove
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from lerobot_ff.contracts import (
 )
 
 STATE = "observation.state"
+FPS = 15.0  # Hz: the action rate of the recordings the checkpoints are trained on
 
 
 def tiny_act_config():
@@ -98,3 +100,32 @@ def save_checkpoint_as_training_does(
         postprocessor=postprocessor,
     )
     return checkpoint_dir / "pretrained_model"
+
+
+def recorded_sidecar(mode: str = "finite_difference", fps: float = FPS) -> dict:
+    """A dataset sidecar as ``ur_ff`` writes it when it records one episode in ``mode`` at ``fps``."""
+    from lerobot_ff.robots.ur_ff import UrFfConfig
+    from lerobot_ff.robots.ur_ff.recording import recording_settings
+
+    config = UrFfConfig(backend="mujoco", reference_mode=mode, action_fps=fps)
+    return {"action_space": "pose", "recording": {**recording_settings(config), "episodes": [0]}}
+
+
+def trained_checkpoint(folder: Path, name: str, sidecar: dict | None, **kwargs) -> Path:
+    """The ``pretrained_model`` folder of a policy ``name`` trained (under ``folder``) on a dataset
+    whose sidecar is ``sidecar``."""
+    return save_checkpoint_as_training_does(folder / name, folder / f"{name}_dataset", sidecar, **kwargs)
+
+
+def hub_cache_with(folder: Path, repo_id: str, model: Path, files: tuple[str, ...]) -> Path:
+    """A hub cache under ``folder`` (as huggingface_hub lays one out) holding ``files`` of the
+    checkpoint ``model`` as repo ``repo_id``; returns the cache folder."""
+    commit = "0" * 40
+    repo = folder / "hub" / ("models--" + repo_id.replace("/", "--"))
+    snapshot = repo / "snapshots" / commit
+    snapshot.mkdir(parents=True)
+    for name in files:
+        shutil.copy(model / name, snapshot / name)
+    (repo / "refs").mkdir()
+    (repo / "refs" / "main").write_text(commit)
+    return folder / "hub"

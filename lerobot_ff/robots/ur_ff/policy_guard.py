@@ -23,7 +23,8 @@ without lerobot-ff) is not refused: the caller warns once.
 (:func:`lerobot_ff.rendezvous.policy`), once per policy, before its first action moves the robot:
 the stock ``lerobot-record --policy.path``, ``lerobot-rollout`` and ``lerobot-eval`` load the policy's
 preprocessor, and LeRobot's async-inference client (``robot_client``) names the policy the server
-runs, in the robot's process (:mod:`lerobot_ff.policy_provenance` hooks both). A remote policy's
+runs, in the robot's process (:mod:`lerobot_ff.policy_provenance` hooks both), before it builds
+the robot: a remote policy is checked at ``connect()`` already. A remote policy's
 provenance is read from what the client names (a folder on this machine, a hub repo id through the
 hub cache) or from ``UrFfConfig.policy_provenance``; where neither can be read the guard refuses and
 says how to pass it. :func:`lerobot_ff.contracts.read_policy_provenance` is the one reader.
@@ -199,6 +200,13 @@ class PolicyGuard:
     def __init__(self, config: UrFfConfig):
         self.config = config
         self._checked: weakref.ref | None = None  # the LoadedPolicy last checked (and passed)
+
+    def check_remote(self) -> None:
+        """At ``connect()``: the async-inference client names its remote policy before it builds the
+        robot, so a refused one is refused before the robot starts (and before the server loads it)."""
+        policy = rendezvous.policy()
+        if policy is not None and policy.remote:
+            self.check()
 
     def check(self) -> None:
         """Raise :class:`PolicyMismatchError` if the policy must not run here; warn about the rest."""

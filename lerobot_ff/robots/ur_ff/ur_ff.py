@@ -163,6 +163,7 @@ class UrFf(Robot):
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
         dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs (refuses another LeRobot)
+        self.policy_guard.check_remote()  # a policy on a policy server is named before the robot connects
         self._failure = None
         self._observed_rotvec.reset()
         self._cube_rotvec.reset()
