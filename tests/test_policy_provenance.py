@@ -300,3 +300,22 @@ def test_the_ablation_flag_runs_a_mismatched_policy_with_a_warning(tmp_path, cap
     finally:
         robot.disconnect()
     del processors
+
+
+def test_a_corrupt_provenance_file_is_refused_naming_it_while_stock_loading_ignores_it(tmp_path):
+    model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
+    (model / CHECKPOINT_PROVENANCE_FILE).write_text('{"action_space": "pose",')  # cut short
+    processors = load_processors(model)  # the stock loader never reads it
+    robot = make_robot(tmp_path, "finite_difference")
+    robot.connect()
+    try:
+        t = robot.now()
+        with pytest.raises(PolicyMismatchError, match="is not valid JSON") as refusal:
+            robot.send_action(hold_action(robot))
+        assert "loaded in this process" in str(refusal.value) and "--robot.policy_provenance" not in str(
+            refusal.value
+        )
+        assert robot.now() == t
+    finally:
+        robot.disconnect()
+    del processors, refusal

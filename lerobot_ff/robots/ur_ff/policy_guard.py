@@ -182,15 +182,22 @@ def unreadable_policy(config: UrFfConfig, policy: rendezvous.LoadedPolicy, reaso
     Raises:
         PolicyMismatchError: naming the policy, why, how to pass the provenance and the opt-in flag.
     """
-    where = "on the policy server" if policy.remote else "in this process"
     if config.allow_mismatched_policy:
         return [f"running a policy whose provenance is unreadable (allow_mismatched_policy): {reason}"]
+    if policy.remote:
+        where = "on the policy server"
+        fix = (
+            f"Copy the checkpoint's {CHECKPOINT_PROVENANCE_FILE} (in its pretrained_model folder) to this "
+            f"machine and pass {PROVENANCE_OPTION}=<that file>, or the checkpoint folder, or its hub "
+            "repo id"
+        )
+    else:
+        where = "loaded in this process"
+        fix = f"Repair the checkpoint's {CHECKPOINT_PROVENANCE_FILE} (or delete it: the policy then runs unchecked)"
     raise PolicyMismatchError(
         f"ur_ff refuses to execute the policy {policy.source!r} ({where}): its provenance, the "
         f"controller it was trained for, cannot be read on this machine: {reason}\n"
-        f"Copy the checkpoint's {CHECKPOINT_PROVENANCE_FILE} (in its pretrained_model folder) to this "
-        f"machine and pass {PROVENANCE_OPTION}=<that file>, or the checkpoint folder, or its hub repo "
-        f"id; or pass {OPT_IN} to run it unchecked."
+        f"{fix}; or pass {OPT_IN} to run it unchecked."
     )
 
 
