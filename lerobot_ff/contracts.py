@@ -169,14 +169,16 @@ def _read_hub_provenance(repo_id: str, revision: str | None, cache_dir) -> dict 
             return PolicyProvenanceUnavailable(
                 f"{repo_id} is no folder or file on this machine, nor a hub repo id ({exc})"
             )
-        except LocalEntryNotFoundError as exc:  # offline (HF_HUB_OFFLINE) and not in the cache
+        # Not in the cache, and the hub offline (HF_HUB_OFFLINE) or unreachable.
+        except LocalEntryNotFoundError as exc:
             return PolicyProvenanceUnavailable(
-                f"{filename} of {repo_id} is not in the hub cache and the hub is offline ({exc})"
+                f"{filename} of {repo_id} is not in the hub cache and the hub is offline or "
+                f"unreachable ({exc})"
             )
         except EntryNotFoundError:  # the repo exists and has no such file
             return None
-        except OSError as exc:  # the repo does not exist, no connection
-            return PolicyProvenanceUnavailable(f"{filename} of {repo_id} cannot be read: {exc}")
+        except Exception as exc:  # no such repo, no access (httpx's errors are not all OSError)
+            return PolicyProvenanceUnavailable(f"{filename} of {repo_id} cannot be read: {exc!r}")
 
     sidecar = fetch(CHECKPOINT_PROVENANCE_FILE)
     if isinstance(sidecar, Path):
