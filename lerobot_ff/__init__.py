@@ -5,10 +5,11 @@ type it provides register as soon as LeRobot's registry of that kind is imported
 already is (:data:`REGISTERED_ON`): the robot ``ur_ff`` with ``lerobot.robots``, the teleoperators
 ``omy_l100`` and ``ff_scripted`` with ``lerobot.teleoperators``, the env ``ff_cube_in_hole`` with
 ``lerobot.envs``, the processor steps ``ff_delta_to_velocity``, ``ff_bspline`` and
-``ff_policy_provenance`` with ``lerobot.processor``. Likewise the rollout inference engine
+``ff_policy_provenance`` (read from old checkpoints) with ``lerobot.processor``. Likewise the rollout inference engine
 ``ff_rtc`` (with ``lerobot.rollout``; :mod:`lerobot_ff.rollout.hook`), the provenance that
-``lerobot-train`` checkpoints carry (with ``lerobot.common.train_utils``;
-:mod:`lerobot_ff.policy_provenance`) and the π0.5 preflight (with LeRobot's π0.5;
+``lerobot-train`` checkpoints carry (with ``lerobot.common.train_utils``), the policy guard's view of
+the policy a process loads (with ``lerobot.processor``) or the async client names (with
+``lerobot.async_inference.configs``; all three :mod:`lerobot_ff.policy_provenance`) and the π0.5 preflight (with LeRobot's π0.5;
 :mod:`lerobot_ff.preflight`). Nothing can look a type up before its registry is imported, so this
 registers everything a process can use without paying for what it does not (``lerobot-ff --help``
 imports no torch). Hardware SDKs and MuJoCo load only when a device connects.
@@ -29,19 +30,25 @@ REGISTERED_ON: dict[str, tuple[str, ...]] = {
     "lerobot.teleoperators": ("lerobot_ff.teleoperators.ff_scripted", "lerobot_ff.teleoperators.omy_l100"),
     "lerobot.envs": ("lerobot_ff.envs.cube_in_hole",),
 }
-TRAIN_UTILS = "lerobot.common.train_utils"  # where lerobot-train's save_checkpoint lives
+# LeRobot module -> the policy_provenance hook installed once it is imported (the loading hook
+# installs with the module itself, which REGISTERED_ON imports with lerobot.processor).
+PROVENANCE_HOOKS: dict[str, str] = {
+    "lerobot.common.train_utils": "install_training_hook",  # lerobot-train's save_checkpoint
+    "lerobot.async_inference.configs": "install_client_hook",  # RobotClientConfig
+}
 
 
 def _importer(modules: tuple[str, ...]):
     return lambda: [import_module(module) for module in modules]
 
 
-def _install_training_hook() -> None:
-    import_module("lerobot_ff.policy_provenance").install_training_hook()
+def _provenance_hook(name: str):
+    return lambda: getattr(import_module("lerobot_ff.policy_provenance"), name)()
 
 
 for _registry, _modules in REGISTERED_ON.items():
     when_imported(_registry, _importer(_modules))
-when_imported(TRAIN_UTILS, _install_training_hook)
+for _module, _hook in PROVENANCE_HOOKS.items():
+    when_imported(_module, _provenance_hook(_hook))
 install_when_rollout_loads()
 install_when_pi05_loads()

@@ -121,8 +121,13 @@ def test_the_demos_help_shows_its_sizes():
     assert (arguments.FULL_SEEDS, arguments.QUICK_SEEDS) == (demo.FULL.seeds, demo.QUICK.seeds)
 
 
-def test_the_training_hook_watches_the_module_it_wraps():
+def test_the_provenance_hooks_watch_the_modules_they_wrap():
     import lerobot_ff
     from lerobot_ff import policy_provenance
 
-    assert lerobot_ff.TRAIN_UTILS == policy_provenance.TRAIN_UTILS
+    assert lerobot_ff.PROVENANCE_HOOKS == {
+        policy_provenance.TRAIN_UTILS: "install_training_hook",
+        policy_provenance.ASYNC_CONFIGS: "install_client_hook",
+    }
+    for hook in lerobot_ff.PROVENANCE_HOOKS.values():
+        assert callable(getattr(policy_provenance, hook))
