@@ -6,6 +6,9 @@
 defaults:
   - policy_study_schema
   - _self_
+hydra:
+  job:
+    name: policy_study   # not the app module's name (app): the run's log stays policy_study.log
 
 name: policy_study
 # demonstrations: the scripted operator through record(), the same seeds with both controllers

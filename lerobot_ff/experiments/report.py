@@ -16,9 +16,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lerobot_ff.experiments import policy_study
 from lerobot_ff.experiments.plots import plot_all
-from lerobot_ff.experiments.policy_study import is_study, table_ii
+from lerobot_ff.experiments.policy_study import table as study_table
 from lerobot_ff.experiments.results import RESULTS_FILE, load_results, read_results, write_results
 from lerobot_ff.experiments.stats import format_table
 from lerobot_ff.experiments.sweep import RERUN_FILE
@@ -50,9 +49,9 @@ def report(
     """Load (or merge and write) the results at ``path`` and draw their plots; returns the document
     and the files written by name (``results`` and ``rerun`` when merged, one per plot)."""
     single = path / RESULTS_FILE if path.is_dir() else path
-    if single.is_file() and policy_study.is_study(read_results(single, required=())):
-        document, _ = load_results(single, policy_study.STUDY_EPISODE_KEYS, policy_study.summarise_study)
-        return document, policy_study.write_report(document, output_dir or single.parent, plots)
+    if single.is_file() and study_table.is_study(read_results(single, required=())):
+        document, _ = load_results(single, study_table.STUDY_EPISODE_KEYS, study_table.summarise_study)
+        return document, study_table.write_report(document, output_dir or single.parent, plots)
     document, sources = load_results(path, allow_incomplete=allow_incomplete)
     if not document["episodes"]:
         raise ValueError(f"{path} holds no episodes")
@@ -93,7 +92,11 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"merged {len(shards)} shards ({len(document['episodes'])} episodes{note}) into {files['results']}"
         )
-    print(table_ii(document["summary"]) if is_study(document) else format_table(document["summary"]))
+    print(
+        study_table.table_ii(document["summary"])
+        if study_table.is_study(document)
+        else format_table(document["summary"])
+    )
     for kind, path in files.items():
         if kind != "results":
             print(f"wrote {path}" + (f"  (open with: rerun {path})" if kind == "rerun" else ""))

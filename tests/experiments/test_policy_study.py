@@ -1,4 +1,4 @@
-"""The policy study (lerobot_ff.experiments.policy_study): its statistics, metrics, caching,
+"""The policy study (the lerobot_ff.experiments.policy_study package): its statistics, metrics, caching,
 training command and report on synthetic records, and (slow) the quick preset end to end."""
 
 from __future__ import annotations
@@ -12,18 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_ff.experiments.policy_study import (
-    PAPER_TABLE_II,
-    ROWS,
-    PolicyStudyConfig,
-    cached,
-    mark_done,
-    stage_key,
-    summarise_study,
-    table_ii,
-    train_command,
-    velocity_jumps,
-)
+from lerobot_ff.experiments.policy_study.config import ROWS, PolicyStudyConfig, cached, mark_done, stage_key
+from lerobot_ff.experiments.policy_study.rollout import velocity_jumps
+from lerobot_ff.experiments.policy_study.table import PAPER_TABLE_II, summarise_study, table_ii
+from lerobot_ff.experiments.policy_study.training import train_command
 from lerobot_ff.experiments.results import results_document, write_results
 
 REPO = Path(__file__).resolve().parents[2]
@@ -242,6 +234,21 @@ def test_lerobot_ff_report_redraws_a_studys_table_and_plots(tmp_path):
     assert {"table", "cumulative_success", "completion_times", "seam_jumps"} <= set(files)
     assert files["table"].read_text().startswith("| row | mean s |")
     assert {s["controller"] for s in document["summary"]} == set(TIMES)
+
+
+def test_lerobot_ff_report_loads_the_studys_table_alone():
+    """The report imports the study's table module, none of its stages (recording, training, rollout)."""
+    code = (
+        "import sys, lerobot_ff.experiments.report; "
+        "print(sorted(m for m in sys.modules if m.startswith('lerobot_ff.experiments.policy_study')))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split("\n")[-2] == str(
+        [
+            "lerobot_ff.experiments.policy_study",
+            *(f"lerobot_ff.experiments.policy_study.{m}" for m in ("config", "table")),
+        ]
+    ), done.stdout
 
 
 @pytest.mark.slow

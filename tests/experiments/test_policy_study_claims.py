@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_ff.experiments.policy_study import STUDY_EPISODE_KEYS, summarise_study, table_ii
+from lerobot_ff.experiments.policy_study.table import STUDY_EPISODE_KEYS, summarise_study, table_ii
 from lerobot_ff.experiments.results import load_results
 
 STUDY_DIR = Path(__file__).resolve().parents[2] / "docs" / "policy_study"

@@ -1,0 +1,173 @@
+"""The policy study's configuration, its rows and the cache of its stages.
+
+A stage's folder is named by a hash of the settings that define it (:func:`stage_key`) and marked
+finished (:func:`mark_done`) last, so a re-run with the same settings skips it (:func:`cached`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import types
+import typing
+from dataclasses import asdict, dataclass, field, is_dataclass
+from pathlib import Path
+
+from lerobot_ff.experiments.episode import BASELINE
+
+EXPERIMENT = "policy_study"
+DATASETS = ("position", "finite_difference", "spline")  # the three trainings' data
+RECORDED = ("position", "finite_difference")  # controllers of the two recordings (spline: converted)
+CACHE_MARK = "ff_stage.json"  # written last into a finished stage's folder: its settings
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of Table II: how the robot tracks (a key of :data:`CONTROLLERS`) and whose policy."""
+
+    controller: str
+    dataset: str  # one of DATASETS: the training data of the policy
+    welch_alternative: str = "less"  # tested against the baseline for a decrease, or "greater"
+    mismatched: bool = False  # the paper's ablation: ur_ff's policy guard is overridden on purpose
+
+
+ROWS: dict[str, Row] = {
+    "position": Row("position", "position"),
+    "finite_difference": Row("finite_difference", "finite_difference"),
+    "spline_velocity": Row("spline_velocity", "spline"),
+    "spline_acceleration": Row("spline_acceleration", "spline"),
+    "ablation": Row("position", "finite_difference", "greater", mismatched=True),
+}
+
+
+@dataclass
+class PolicyStudyConfig:
+    """The whole study. Units: Hz, N/m, kg, s. ``policy`` holds ``--policy.<key>=<value>``
+    overrides of lerobot-train for ``policy_type`` (any LeRobot policy type), ``train`` its other
+    ``--<key>=<value>`` options (an optimizer and LR schedule instead of the policy's preset, say)."""
+
+    name: str = EXPERIMENT
+    # demonstrations
+    demonstrations: int = 50
+    demo_first_seed: int = 1000  # candidate scene seeds demo_first_seed ..
+    demo_candidates: int = 200
+    tail_s: float = 1.0  # recorded after the slower controller's completion
+    max_demo_s: float | None = None  # cut every demonstration to this (smoke runs only)
+    demo_timeout_s: float = 20.0  # the screening's cutoff
+    rate_hz: float = 15.0  # action rate = dataset fps = spline knot rate
+    stiffness_n_per_m: float = 500.0
+    mass_kg: float = 5.0
+    operator: dict = field(default_factory=dict)  # other FfScriptedConfig fields of the demonstrations
+    # training (lerobot-train)
+    policy_type: str = "act"
+    policy: dict = field(default_factory=dict)
+    train: dict = field(default_factory=dict)
+    steps: int = 3000
+    batch_size: int = 32
+    train_seed: int = 1000
+    torch_threads: int = 2
+    # rollouts
+    rows: list[str] = field(default_factory=lambda: list(ROWS))
+    trials: int = 50
+    first_seed: int = 0  # rollout scene seeds first_seed .. first_seed + trials - 1
+    timeout_s: float = 20.0
+    workers: int = 2  # processes for the recordings and the rollouts
+    # where
+    cache_dir: str = "outputs/policy_study/cache"
+    output_dir: str = "outputs/policy_study/run"
+    progress: bool = True
+
+    def __post_init__(self):
+        unknown = [row for row in self.rows if row not in ROWS]
+        if unknown or not self.rows:
+            raise ValueError(f"rows must be a non-empty list of {list(ROWS)}, got {self.rows}")
+        if BASELINE not in self.rows:
+            raise ValueError(f"rows must include the baseline {BASELINE!r}: every test is against it")
+        for name in ("demonstrations", "trials", "steps", "batch_size", "workers", "torch_threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if round(self.rate_hz) != self.rate_hz:
+            raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
+        self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
+        self.stiffness_n_per_m, self.mass_kg = float(self.stiffness_n_per_m), float(self.mass_kg)
+        self.policy, self.train, self.operator = dict(self.policy), dict(self.train), dict(self.operator)
+        from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
+
+        clash = {"rate_hz", "action_space", "seed", "id"} & set(self.operator)
+        if clash:
+            raise ValueError(f"operator must not set {sorted(clash)}: the study sets them")
+        FfScriptedConfig(**self.operator)  # a bad operator option fails here, not after the screening
+        owned = {"steps", "batch_size", "seed", "output_dir", "dataset.root", "dataset.repo_id", "job_name"}
+        clash = owned & set(flat_options(self.train))
+        if clash:
+            raise ValueError(f"train must not set {sorted(clash)}: the study sets them")
+
+    def demo_settings(self) -> dict:
+        keys = ("demonstrations", "demo_first_seed", "demo_candidates", "tail_s", "max_demo_s")
+        keys += ("demo_timeout_s", "rate_hz", "stiffness_n_per_m", "mass_kg")
+        settings = {key: getattr(self, key) for key in keys}
+        if self.operator:  # only when set: earlier recordings keep their key
+            settings["operator"] = dict(self.operator)
+        settings["episode_frames"] = "exact"  # not the wall clock's few more (frames_limit)
+        return settings
+
+    def train_settings(self, dataset: str) -> dict:
+        keys = ("policy_type", "policy", "steps", "batch_size", "train_seed")
+        settings = {
+            "demos": self.demo_settings(),
+            "dataset": dataset,
+            **{key: getattr(self, key) for key in keys},
+        }
+        if self.train:  # absent when empty: checkpoints trained before the option keep their key
+            settings["train"] = self.train
+        return settings
+
+    def settings(self) -> dict:
+        """What defines the results: everything but where they go, the parallelism and the bars."""
+        settings = asdict(self)
+        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads"):
+            settings.pop(key)
+        return settings
+
+
+def stage_key(settings: dict) -> str:
+    return hashlib.sha1(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def cached(folder: Path, settings: dict) -> bool:
+    """Whether ``folder`` holds a finished stage made with ``settings``."""
+    mark = folder / CACHE_MARK
+    return mark.exists() and json.loads(mark.read_text()) == settings
+
+
+def mark_done(folder: Path, settings: dict) -> None:
+    (folder / CACHE_MARK).write_text(json.dumps(settings, indent=1, sort_keys=True))
+
+
+def repo_id(dataset: str) -> str:
+    return f"local/{EXPERIMENT}_{dataset}"
+
+
+def flat_options(options: dict, prefix: str = "", config_class: type | None = None) -> dict:
+    """Nested options ``{"optimizer": {"lr": 1e-4}}`` as lerobot-train's dotted ``{"optimizer.lr": 1e-4}``.
+
+    With ``config_class`` (the dataclass the options set), a dict is dotted only where its field
+    is itself a config (a dataclass); a mapping field such as a policy's ``normalization_mapping``
+    stays whole (draccus takes it as one JSON value). Without it every dict is dotted."""
+    hints = typing.get_type_hints(config_class) if config_class is not None else {}
+    flat = {}
+    for key, value in options.items():
+        nested = _config_type(hints[key]) if key in hints else None
+        if isinstance(value, dict) and (config_class is None or nested is not None):
+            flat.update(flat_options(value, f"{prefix}{key}.", nested))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _config_type(hint) -> type | None:
+    """The dataclass a field holds (``X`` or ``X | None``), or None for any other type."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        members = [member for member in typing.get_args(hint) if member is not type(None)]
+        hint = members[0] if len(members) == 1 else None
+    return hint if isinstance(hint, type) and is_dataclass(hint) else None
