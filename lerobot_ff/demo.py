@@ -18,10 +18,8 @@ Everything goes under ``--output-dir`` (default ``outputs/demo/<timestamp>``).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib.util
 import math
-import os
 import subprocess
 import sys
 import time
@@ -33,7 +31,7 @@ from tqdm import tqdm
 
 from lerobot_ff.contracts import TELEMETRY_DIR
 from lerobot_ff.datasets.convert import convert_dataset
-from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
+from lerobot_ff.experiments.recording import episode_frames, record_config, record_exactly
 from lerobot_ff.experiments.report import report
 from lerobot_ff.experiments.stats import format_table
 from lerobot_ff.experiments.sweep import SweepConfig, run_sweep
@@ -137,6 +135,11 @@ def run_demo(output_dir: Path, seeds: int, size: DemoSize, workers: int) -> dict
     print(
         f"      {dataset.num_episodes} episodes, {dataset.num_frames} frames, {len(telemetry)} telemetry logs"
     )
+    asked = size.episodes * round(size.episode_time_s * RATE_HZ)
+    if dataset.num_frames < asked:
+        print(
+            f"      {asked - dataset.num_frames} frames short of {asked}: this CPU did not keep up with real time"
+        )
 
     converted_root = output_dir / "dataset_bspline"
     print("\n[3/3] Converting the dataset to the spline action space")
@@ -185,70 +188,38 @@ def record_dataset(root: Path, size: DemoSize, log: Path):
     random place beside the fixture, and the operator picks it from there and inserts it again,
     every 7-9 s with finite-difference feedforward: each 8 s episode holds one insertion.
     Lock-step (each ``send_action`` advances one frame of simulation) makes the dataset
-    reproducible and leaves the simulation still while LeRobot saves an episode."""
-    # LeRobot's record script and config and its processor pipeline load in the functions that use
-    # them, not at the top: 10.8 s, 2.6 s and 7.9 s of import (measured with -X importtime after
-    # `import lerobot_ff`), and `lerobot-ff` imports this module for every command.
-    from lerobot.scripts.lerobot_record import record
-
-    frames = round(size.episodes * size.episode_time_s * RATE_HZ)
-    with tqdm(total=frames, desc="Recording", unit="frame", file=sys.stdout) as bar, _stderr_to(log):
-        return record(record_config(root, size), robot_observation_processor=_counting_pipeline(bar))
+    reproducible and leaves the simulation still while LeRobot saves an episode; each episode has
+    exactly its ``episode_time_s * fps`` frames (:func:`~lerobot_ff.experiments.recording.record_exactly`)."""
+    config = recording_config(root, size)
+    frames = size.episodes * episode_frames(config)
+    with tqdm(total=frames, desc="Recording", unit="frame", file=sys.stdout) as bar:
+        return record_exactly(config, log=log, robot_observation_processor=_counting_pipeline(bar))
 
 
-def record_config(root: Path, size: DemoSize):
-    """lerobot-record's configuration: ``size.episodes`` episodes in a row, seed 0."""
-    from lerobot.configs.dataset import DatasetRecordConfig
-    from lerobot.scripts.lerobot_record import RecordConfig
-
-    return RecordConfig(
-        robot=UrFfConfig(
-            backend="mujoco",
-            reference_mode="finite_difference",
-            action_fps=RATE_HZ,
-            stiffness_translation=STIFFNESS_N_PER_M,
-            mass_translation=MASS_KG,
-            sim_cameras={"front": size.camera_size},
-            sim_seed=0,
-            telemetry_dir=str(root / TELEMETRY_DIR),
-            id="demo",
-        ),
-        teleop=FfScriptedConfig(rate_hz=RATE_HZ, seed=0, id="demo"),
-        dataset=DatasetRecordConfig(
-            repo_id=REPO_ID,
-            single_task=TASK_DESCRIPTION,
-            root=root,
-            fps=int(RATE_HZ),
-            episode_time_s=size.episode_time_s,
-            reset_time_s=0,
-            num_episodes=size.episodes,
-            push_to_hub=False,
-            no_stamp=True,
-        ),
-        play_sounds=False,
+def recording_config(root: Path, size: DemoSize):
+    """lerobot-record's configuration (:func:`~lerobot_ff.experiments.recording.record_config`):
+    ``size.episodes`` episodes in a row, seed 0, the front camera."""
+    robot = UrFfConfig(
+        backend="mujoco",
+        reference_mode="finite_difference",
+        action_fps=RATE_HZ,
+        stiffness_translation=STIFFNESS_N_PER_M,
+        mass_translation=MASS_KG,
+        sim_cameras={"front": size.camera_size},
+        sim_seed=0,
+        telemetry_dir=str(root / TELEMETRY_DIR),
+        id="demo",
     )
-
-
-@contextlib.contextmanager
-def _stderr_to(path: Path):
-    """Send this process's standard error (Python's and C libraries', file descriptor 2) to ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with path.open("a") as log:
-            os.dup2(log.fileno(), 2)
-            try:
-                yield
-            finally:
-                sys.stderr.flush()
-                os.dup2(saved, 2)
-    finally:
-        os.close(saved)
+    teleop = FfScriptedConfig(rate_hz=RATE_HZ, seed=0, id="demo")
+    return record_config(
+        root, REPO_ID, robot, teleop, episodes=size.episodes, episode_time_s=size.episode_time_s
+    )
 
 
 def _counting_pipeline(bar):
     """LeRobot's default (identity) observation pipeline, plus a step that ticks ``bar`` per frame."""
+    # LeRobot's processor pipeline loads here, not at the top: 7.9 s of import (measured with -X
+    # importtime after `import lerobot_ff`), and `lerobot-ff` imports this module for every command.
     from lerobot.processor import IdentityProcessorStep, RobotProcessorPipeline
     from lerobot.processor.converters import observation_to_transition, transition_to_observation
 

@@ -66,6 +66,9 @@ def test_quick_demo_writes_every_artifact_and_prints_the_table(tmp_path):
 
     source = LeRobotDataset("lerobot_ff/demo_cube_in_hole", root=out / "dataset")
     assert source.num_episodes == 2 and source.fps == 15
+    # exactly the frames asked for (2 episodes of 4 s at 15 fps), whatever the wall clock did
+    frames_per_episode = np.bincount(np.asarray(source.hf_dataset["episode_index"]))
+    assert frames_per_episode.tolist() == [60, 60] and "frames short" not in stdout
     # one record() call, trials in a row: episode 1 goes on where episode 0 stopped, no reset between
     episodes = np.asarray(source.hf_dataset["episode_index"])
     states = np.stack([source.hf_dataset[i]["observation.state"].numpy() for i in range(source.num_frames)])

@@ -20,49 +20,14 @@ from __future__ import annotations
 
 import math
 import shutil
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_ff.contracts import TELEMETRY_DIR, read_provenance_file, write_provenance_file
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
+from lerobot_ff.experiments.recording import MAX_STRETCH, record_config, record_exactly, stderr_to
 from lerobot_ff.robots.ur_ff.recording import settings_of
-
-RECORD_SLACK_S = 0.5  # s of wall time record() gets beyond a demonstration's duration
-MAX_STRETCH = 2.0  # at most this many seconds of wall time per second of demonstration
-
-
-class FramesLimit(dict):
-    """``record()``'s event flags, ending its episode after ``frames`` frames. Its loop
-    (``record_loop``) reads ``exit_early`` once before each frame; this reads False ``frames`` times,
-    then True. Stands in for the keyboard listener's flags, which a non-interactive run never sets."""
-
-    def __init__(self, frames: int):
-        super().__init__(exit_early=False, rerecord_episode=False, stop_recording=False)
-        self.frames_left = frames
-
-    def __getitem__(self, key: str) -> bool:
-        if key == "exit_early" and not super().__getitem__(key):
-            if self.frames_left <= 0:
-                return True
-            self.frames_left -= 1
-        return super().__getitem__(key)
-
-
-@contextmanager
-def frames_limit(frames: int) -> Iterator[None]:
-    """Within it, ``record()`` ends its episode after ``frames`` frames, or when its wall time
-    (``episode_time_s``) runs out if that comes first, so that an episode has exactly the frames
-    asked for whatever the wall clock did; no keyboard listener is started."""
-    import lerobot.scripts.lerobot_record as lerobot_record
-
-    stock = lerobot_record.init_keyboard_listener
-    lerobot_record.init_keyboard_listener = lambda: (None, FramesLimit(frames))
-    try:
-        yield
-    finally:
-        lerobot_record.init_keyboard_listener = stock
 
 
 @dataclass(frozen=True)
@@ -125,7 +90,7 @@ def screen_seeds(
     )
 
 
-def record_config(
+def demonstration_config(
     root: Path,
     repo_id: str,
     controller: str,
@@ -136,49 +101,40 @@ def record_config(
     resume: bool,
     operator: dict | None = None,
 ):
-    """lerobot-record's configuration of one demonstration: ``ur_ff`` (MuJoCo, lock-step, the
-    environment state on, no cameras) with ``controller``'s reference mode, ``ff_scripted``."""
-    from lerobot.configs.dataset import DatasetRecordConfig
-    from lerobot.scripts.lerobot_record import RecordConfig
-
-    from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
+    """lerobot-record's configuration (:func:`~lerobot_ff.experiments.recording.record_config`) of
+    one demonstration: ``ur_ff`` (MuJoCo, lock-step, the environment state on, no cameras) with
+    ``controller``'s reference mode, ``ff_scripted``, no video."""
     from lerobot_ff.robots.ur_ff import UrFfConfig
     from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
     mode = CONTROLLERS[controller]
-    return RecordConfig(
-        robot=UrFfConfig(
-            backend="mujoco",
-            reference_mode=mode.reference_mode,
-            acceleration_feedforward=mode.acceleration_feedforward,
-            action_fps=rate_hz,
-            stiffness_translation=stiffness_n_per_m,
-            mass_translation=mass_kg,
-            sim_seed=demonstration.seed,
-            sim_environment_state=True,
-            telemetry_dir=str(root / TELEMETRY_DIR),
-            id="policy_study",
-        ),
-        teleop=FfScriptedConfig(
-            rate_hz=rate_hz,
-            action_space=mode.action_space,
-            seed=demonstration.seed,
-            id="policy_study",
-            **(operator or {}),
-        ),
-        dataset=DatasetRecordConfig(
-            repo_id=repo_id,
-            single_task=TASK_DESCRIPTION,
-            root=root,
-            fps=round(rate_hz),
-            episode_time_s=demonstration.duration_s,
-            reset_time_s=0,
-            num_episodes=1,
-            video=False,
-            push_to_hub=False,
-            no_stamp=True,
-        ),
-        play_sounds=False,
+    robot = UrFfConfig(
+        backend="mujoco",
+        reference_mode=mode.reference_mode,
+        acceleration_feedforward=mode.acceleration_feedforward,
+        action_fps=rate_hz,
+        stiffness_translation=stiffness_n_per_m,
+        mass_translation=mass_kg,
+        sim_seed=demonstration.seed,
+        sim_environment_state=True,
+        telemetry_dir=str(root / TELEMETRY_DIR),
+        id="policy_study",
+    )
+    teleop = FfScriptedConfig(
+        rate_hz=rate_hz,
+        action_space=mode.action_space,
+        seed=demonstration.seed,
+        id="policy_study",
+        **(operator or {}),
+    )
+    return record_config(
+        root,
+        repo_id,
+        robot,
+        teleop,
+        episodes=1,
+        episode_time_s=demonstration.duration_s,
+        video=False,
         resume=resume,
     )
 
@@ -200,27 +156,23 @@ def record_demonstrations(
     """Record ``demonstrations`` into a new dataset at ``root`` with ``controller`` (a key of
     :data:`CONTROLLERS` whose action space is pose targets); what LeRobot prints goes to ``log``.
 
-    ``record()`` paces its loop by the wall clock and ends an episode after ``episode_time_s`` of
-    wall time, so an episode would get a few frames more or, on a CPU too busy to keep up with real
-    time, fewer (less simulated time) than asked for. So each episode ends after its frames
-    (:func:`frames_limit`: the same demonstrations make the same dataset), and each demonstration is
-    recorded into a dataset of its own, re-recorded (up to ``attempts`` times) while it comes out
-    short, each time with more wall time (by the shortfall, at most ``MAX_STRETCH`` s per s; kept
-    for the next ones). The parts are joined by LeRobot's ``aggregate_datasets``, each part's
-    telemetry renamed to its episode index.
+    Each episode ends after its frames (:func:`~lerobot_ff.experiments.recording.record_exactly`:
+    the same demonstrations make the same dataset), and each demonstration is recorded into a
+    dataset of its own, re-recorded (up to ``attempts`` times) while it comes out short (a CPU too
+    busy to keep up with real time), each time with more wall time (by the shortfall, at most
+    ``MAX_STRETCH`` s per s; kept for the next ones). The parts are joined by LeRobot's
+    ``aggregate_datasets``, each part's telemetry renamed to its episode index.
     Returns one ``{"seed", "frames", "frames_wanted", "attempts"}`` per demonstration."""
     import sys
 
     from lerobot.datasets.aggregate import aggregate_datasets
-    from lerobot.scripts.lerobot_record import record
     from tqdm import tqdm
 
     from lerobot_ff.contracts import telemetry_path
-    from lerobot_ff.demo import _stderr_to
 
     if CONTROLLERS[controller].action_space != "pose":
         raise ValueError(f"demonstrations are recorded as pose targets; {controller!r} sends control points")
-    if round(rate_hz) != rate_hz:
+    if round(rate_hz) != rate_hz:  # before anything at root is removed
         raise ValueError(f"a dataset's fps is an integer, got rate_hz = {rate_hz}")
     parts = root.parent / f".{root.name}.parts"
     for folder in (root, parts):
@@ -236,14 +188,14 @@ def record_demonstrations(
         position=bar_position,
     )
     stretch = 1.0  # wall time record() gets per second of demonstration, learnt from short attempts
-    with bar, _stderr_to(log):
+    with bar, stderr_to(log):
         for number, demonstration in enumerate(demonstrations):
             wanted = round(demonstration.duration_s * rate_hz)
             part = parts / f"{number:05d}"
             for attempt in range(1, attempts + 1):  # noqa: B007 (reported after the loop)
                 if part.exists():
                     shutil.rmtree(part)
-                config = record_config(
+                config = demonstration_config(
                     part,
                     repo_id,
                     controller,
@@ -254,10 +206,7 @@ def record_demonstrations(
                     False,
                     operator,
                 )
-                # the loop's first frame (connecting, the first parquet write) eats into its wall time
-                config.dataset.episode_time_s = demonstration.duration_s * stretch + RECORD_SLACK_S
-                with frames_limit(wanted):
-                    frames = record(config).meta.total_frames
+                frames = record_exactly(config, stretch).meta.total_frames
                 if frames >= wanted:
                     break
                 # the wall time per simulated second this attempt needed, 10 % spare, for the next one

@@ -159,14 +159,14 @@ def test_operator_options_reach_the_screening_and_the_recordings_and_key_the_dat
     every recorded demonstration's teleoperator and the screening's episodes, and into the
     datasets' cache key only when set (earlier recordings keep theirs)."""
     from lerobot_ff.experiments.episode import EpisodeConfig, make_devices
-    from lerobot_ff.experiments.policy_demos import Demonstration, record_config
+    from lerobot_ff.experiments.policy_demos import Demonstration, demonstration_config
 
     options = {"perception_error_m": 0.0015, "search_step_m": 0.002}
     config = PolicyStudyConfig(operator=options)
     assert config.demo_settings()["operator"] == options
     assert "operator" not in PolicyStudyConfig().demo_settings()
     assert stage_key(config.demo_settings()) != stage_key(PolicyStudyConfig().demo_settings())
-    recording = record_config(
+    recording = demonstration_config(
         tmp_path / "d", "local/d", "position", Demonstration(seed=3, duration_s=2.0), 15.0, 500.0, 5.0,
         False, config.operator,
     )  # fmt: skip
@@ -188,26 +188,77 @@ def test_operator_options_reach_the_screening_and_the_recordings_and_key_the_dat
 
 def test_record_episodes_end_after_the_frames_asked_for():
     """frames_limit stands in for record()'s keyboard flags: its loop reads exit_early once before
-    each frame (pinned here: LeRobot 0.6.1's names), False for the frames asked for, then True; the
-    stock listener is back afterwards. The quick preset's test checks it through record()."""
+    each frame and no other flag, record() reads stop_recording before and after each episode
+    (pinned here: LeRobot 0.6.1's names); each episode reads False for the frames asked for, then
+    True; the stock listener is back afterwards. The quick preset's and the demo's tests check it
+    through record()."""
     import inspect
+    import re
 
     import lerobot.scripts.lerobot_record as lerobot_record
     from lerobot.utils.keyboard_input import init_keyboard_listener
 
-    from lerobot_ff.experiments.policy_demos import FramesLimit, frames_limit
+    from lerobot_ff.experiments.recording import FramesLimit, frames_limit
 
     assert not inspect.signature(lerobot_record.init_keyboard_listener).parameters
-    loop = inspect.getsource(lerobot_record).split("def record_loop(", 1)[1].split("\ndef ", 1)[0]
+    source = inspect.getsource(lerobot_record)
+    loop = source.split("def record_loop(", 1)[1].split("\ndef ", 1)[0]
     assert "    events: dict," in loop and 'if events["exit_early"]:' in loop  # record_loop is decorated
+    assert set(re.findall(r'events\["(\w+)"\]', loop)) == {"exit_early"}
+    record = source.split("\ndef record(", 1)[1].split("\ndef ", 1)[0]
+    assert 'while recorded_episodes < cfg.dataset.num_episodes and not events["stop_recording"]:' in record
+    assert 'if not events["stop_recording"] and (' in record  # after each episode
     events = FramesLimit(3)
     assert set(events) == {"exit_early", "rerecord_episode", "stop_recording"}
-    assert [events["exit_early"] for _ in range(5)] == [False, False, False, True, True]
-    assert events["stop_recording"] is False and events["rerecord_episode"] is False
+    for _ in range(2):  # two episodes as record() reads the flags
+        assert events["stop_recording"] is False
+        assert [events["exit_early"] for _ in range(5)] == [False, False, False, True, True]
+        events["exit_early"] = False  # what record_loop does when it ends early
+        assert events["stop_recording"] is False and events["rerecord_episode"] is False
     with frames_limit(2):
         listener, events = lerobot_record.init_keyboard_listener()
         assert listener is None and isinstance(events, FramesLimit) and events.frames_left == 2
     assert lerobot_record.init_keyboard_listener is init_keyboard_listener
+
+
+def test_one_recording_config_for_the_demo_and_the_study(tmp_path):
+    """Both record through experiments.recording.record_config: the cube-in-hole task, no reset time,
+    nothing pushed; a rate that is no integer fps is refused."""
+    from lerobot_ff.demo import QUICK, RATE_HZ, recording_config
+    from lerobot_ff.experiments.policy_demos import Demonstration, demonstration_config
+    from lerobot_ff.experiments.recording import episode_frames
+
+    demo = recording_config(tmp_path / "demo", QUICK)
+    study = demonstration_config(
+        tmp_path / "study",
+        "local/s",
+        "position",
+        Demonstration(seed=3, duration_s=2.0),
+        15.0,
+        500.0,
+        5.0,
+        False,
+    )
+    for config in (demo, study):
+        assert config.dataset.reset_time_s == 0 and not config.dataset.push_to_hub
+        assert config.dataset.single_task == demo.dataset.single_task
+    assert episode_frames(demo) == round(QUICK.episode_time_s * RATE_HZ) and episode_frames(study) == 30
+    assert (demo.dataset.num_episodes, demo.dataset.video, study.dataset.video) == (
+        QUICK.episodes,
+        True,
+        False,
+    )
+    with pytest.raises(ValueError, match="fps is an integer"):
+        demonstration_config(
+            tmp_path / "x",
+            "local/x",
+            "position",
+            Demonstration(seed=3, duration_s=2.0),
+            15.5,
+            500.0,
+            5.0,
+            False,
+        )
 
 
 @pytest.mark.parametrize(
