@@ -31,11 +31,11 @@ from tqdm import tqdm
 
 from lerobot_ff.contracts import TELEMETRY_DIR
 from lerobot_ff.datasets.convert import convert_dataset
+from lerobot_ff.envs.sim_robot import sim_robot_config
 from lerobot_ff.experiments.recording import episode_frames, record_config, record_exactly
 from lerobot_ff.experiments.report import report
 from lerobot_ff.experiments.stats import format_table
 from lerobot_ff.experiments.sweep import SweepConfig, run_sweep
-from lerobot_ff.robots.ur_ff import UrFfConfig
 from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
 RATE_HZ = 15.0  # operator's reference update rate = action rate = dataset fps
@@ -199,8 +199,7 @@ def record_dataset(root: Path, size: DemoSize, log: Path):
 def recording_config(root: Path, size: DemoSize):
     """lerobot-record's configuration (:func:`~lerobot_ff.experiments.recording.record_config`):
     ``size.episodes`` episodes in a row, seed 0, the front camera."""
-    robot = UrFfConfig(
-        backend="mujoco",
+    robot = sim_robot_config(
         reference_mode="finite_difference",
         action_fps=RATE_HZ,
         stiffness_translation=STIFFNESS_N_PER_M,

@@ -30,7 +30,8 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
-from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+from lerobot_ff.envs.sim_robot import sim_robot_config
+from lerobot_ff.robots.ur_ff import UrFf
 from lerobot_ff.sim.scene import CAMERAS
 
 GYM_NAMESPACE = "lerobot_ff"
@@ -73,8 +74,7 @@ class CubeInHoleEnv(gym.Env):
         self.task = TASK
         self.task_description = TASK_DESCRIPTION
         self.robot = UrFf(
-            UrFfConfig(
-                backend="mujoco",
+            sim_robot_config(
                 reference_mode=reference_mode,
                 action_fps=float(fps),
                 interpolation=interpolation,

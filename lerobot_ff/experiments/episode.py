@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from lerobot_ff.control import ControlLoopError
+from lerobot_ff.envs.sim_robot import sim_robot_config
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 from lerobot_ff.teleoperators.ff_scripted import FfScripted, FfScriptedConfig
 
@@ -146,19 +147,34 @@ def tracking_rms_m(telemetry: dict[str, np.ndarray], intervals: list[tuple[float
     return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
 
 
+def controller_robot_config(
+    controller: str, rate_hz: float, stiffness_n_per_m: float, mass_kg: float, seed: int, **settings
+) -> UrFfConfig:
+    """The simulated cell's ``ur_ff`` (:func:`~lerobot_ff.envs.sim_robot.sim_robot_config`) tracking
+    with ``controller`` (a key of :data:`CONTROLLERS`) at ``rate_hz`` actions per s, translational
+    stiffness N/m and mass kg, on scene ``seed``; ``settings``: other ``UrFfConfig`` fields."""
+    mode = CONTROLLERS[controller]
+    return sim_robot_config(
+        reference_mode=mode.reference_mode,
+        acceleration_feedforward=mode.acceleration_feedforward,
+        action_fps=float(rate_hz),
+        stiffness_translation=float(stiffness_n_per_m),
+        mass_translation=float(mass_kg),
+        sim_seed=int(seed),
+        **settings,
+    )
+
+
 def make_devices(config: EpisodeConfig):
     """The ``ur_ff`` robot (MuJoCo, lock-step) and the ``ff_scripted`` operator, both connected."""
-
     controller = CONTROLLERS[config.controller]
     robot = UrFf(
-        UrFfConfig(
-            backend="mujoco",
-            reference_mode=controller.reference_mode,
-            action_fps=float(config.rate_hz),
-            acceleration_feedforward=controller.acceleration_feedforward,
-            stiffness_translation=float(config.stiffness_n_per_m),
-            mass_translation=float(config.mass_kg),
-            sim_seed=int(config.seed),
+        controller_robot_config(
+            config.controller,
+            config.rate_hz,
+            config.stiffness_n_per_m,
+            config.mass_kg,
+            config.seed,
             id="experiment",
         )
     )

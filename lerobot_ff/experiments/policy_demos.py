@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_ff.contracts import TELEMETRY_DIR, read_provenance_file, write_provenance_file
-from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
+from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, controller_robot_config, run_episode
 from lerobot_ff.experiments.recording import MAX_STRETCH, record_config, record_exactly, stderr_to
 from lerobot_ff.robots.ur_ff.recording import settings_of
 
@@ -104,18 +104,15 @@ def demonstration_config(
     """lerobot-record's configuration (:func:`~lerobot_ff.experiments.recording.record_config`) of
     one demonstration: ``ur_ff`` (MuJoCo, lock-step, the environment state on, no cameras) with
     ``controller``'s reference mode, ``ff_scripted``, no video."""
-    from lerobot_ff.robots.ur_ff import UrFfConfig
     from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
     mode = CONTROLLERS[controller]
-    robot = UrFfConfig(
-        backend="mujoco",
-        reference_mode=mode.reference_mode,
-        acceleration_feedforward=mode.acceleration_feedforward,
-        action_fps=rate_hz,
-        stiffness_translation=stiffness_n_per_m,
-        mass_translation=mass_kg,
-        sim_seed=demonstration.seed,
+    robot = controller_robot_config(
+        controller,
+        rate_hz,
+        stiffness_n_per_m,
+        mass_kg,
+        demonstration.seed,
         sim_environment_state=True,
         telemetry_dir=str(root / TELEMETRY_DIR),
         id="policy_study",

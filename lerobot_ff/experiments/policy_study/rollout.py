@@ -24,9 +24,14 @@ import numpy as np
 
 from lerobot_ff.contracts import ENVIRONMENT_STATE_KEYS
 from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
-from lerobot_ff.experiments.episode import CONTROLLERS, episode_end, send_and_check, tracking_rms_m
+from lerobot_ff.experiments.episode import (
+    controller_robot_config,
+    episode_end,
+    send_and_check,
+    tracking_rms_m,
+)
 from lerobot_ff.experiments.policy_study.config import EXPERIMENT, ROWS, PolicyStudyConfig
-from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+from lerobot_ff.robots.ur_ff import UrFf
 
 LIFT_M = 0.02  # m: the cube counts as lifted this far above its resting height
 CUBE_Z = ENVIRONMENT_STATE_KEYS[2]  # the observation entry of the cube centre's height (m)
@@ -123,16 +128,13 @@ def load_policy(job: RolloutJob) -> StudyPolicy:
 def study_robot(job: RolloutJob, seed: int) -> UrFf:
     """The row's ``ur_ff`` (MuJoCo, lock-step, the cube's pose in the observation) on scene ``seed``."""
     row = ROWS[job.row]
-    controller = CONTROLLERS[row.controller]
     return UrFf(
-        UrFfConfig(
-            backend="mujoco",
-            reference_mode=controller.reference_mode,
-            acceleration_feedforward=controller.acceleration_feedforward,
-            action_fps=job.rate_hz,
-            stiffness_translation=job.stiffness_n_per_m,
-            mass_translation=job.mass_kg,
-            sim_seed=int(seed),
+        controller_robot_config(
+            row.controller,
+            job.rate_hz,
+            job.stiffness_n_per_m,
+            job.mass_kg,
+            seed,
             sim_environment_state=True,
             allow_mismatched_policy=row.mismatched,
             id=EXPERIMENT,
