@@ -31,6 +31,7 @@ ALLOWED = {
     "teleoperators.ff_scripted": {"sim", "trajectory", "contracts", "rendezvous"},  # sim: the scene geometry
     "envs": {"robots", "sim", "contracts"},
     "compat": set(),
+    "machine": set(),  # machine_info, for the benchmarks' and the experiments' results
     "rollout": {"compat"},  # --inference.type=ff_rtc
     "preflight": {"compat"},  # the pi0.5 preflight
 }

@@ -3,27 +3,16 @@
 from __future__ import annotations
 
 import json
-import os
-import platform
 from pathlib import Path
 
 import numpy as np
-import scipy
 
+from lerobot_ff.machine import machine_info
 
-def machine_info() -> dict:
-    """CPU, load and library versions of this run (timings only compare within one machine)."""
-    return {
-        "cpu_count": os.cpu_count(),
-        "cpus_usable": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "load_average_1min_end": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
-        "machine": platform.machine(),
-        "processor": platform.processor(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
-    }
+__all__ = [
+    "machine_info",
+    "write_report",
+]  # machine_info lives in lerobot_ff.machine (experiments use it too)
 
 
 def _json_default(value):

@@ -34,12 +34,12 @@ import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from lerobot_ff.benchmarks.report import machine_info
 from lerobot_ff.experiments.batch import run_episodes
 from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, EpisodeResult
 from lerobot_ff.experiments.plots import plot_all
 from lerobot_ff.experiments.results import RESULTS_FILE, build_results, write_results
 from lerobot_ff.experiments.stats import format_table
+from lerobot_ff.machine import machine_info
 from lerobot_ff.viz import log_tracking
 
 RERUN_FILE = "tracking.rrd"

@@ -19,12 +19,11 @@ from lerobot_ff.experiments.policy_study.rollout import rollout_jobs, rollouts
 from lerobot_ff.experiments.policy_study.table import summarise_study, table_ii, write_report
 from lerobot_ff.experiments.policy_study.training import trainings
 from lerobot_ff.experiments.results import RESULTS_FILE, results_document, write_results
+from lerobot_ff.machine import machine_info
 
 
 def run_study(config: PolicyStudyConfig) -> tuple[dict, dict[str, Path]]:
     """The three stages; returns the results document and the files written."""
-    from lerobot_ff.benchmarks.report import machine_info
-
     output_dir = Path(config.output_dir)
     log_dir = output_dir / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
