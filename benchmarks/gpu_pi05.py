@@ -1,18 +1,16 @@
 """π0.5 on a GPU: a bf16 training step (time, peak memory), ``predict_action_chunk`` with and without
 RTC guidance, and the stock ``rtc`` engine against ``ff_rtc`` on ur_ff in the real-time simulation.
 
-    python benchmarks/gpu_pi05.py --output benchmarks/results/gpu_pi05.json           # GPU, full size
-    python benchmarks/gpu_pi05.py --tiny --output /tmp/gpu_pi05_tiny.json --sim-seconds 4  # CPU check
+    python benchmarks/gpu_pi05.py --output benchmarks/results/gpu_pi05.json
 
-Full size is LeRobot's ``PI05Config`` defaults (gemma_2b + gemma_300m, 224 px, 10 flow steps,
-~4.1 B parameters) with random weights (timings do not depend on them), so nothing is downloaded;
-``--tiny`` shrinks it with :mod:`lerobot_ff.tiny_pi05` (the real classes, width 64) so that the whole
-script runs on a CPU, as the test suite does. Either way the prompt is tokenised by the stand-in
-tokenizer of :mod:`lerobot_ff.tiny_pi05` (written to a temporary hub cache, never to the user's): the tokenizer's
-vocabulary does not change the timings. The rollouts go through the stock ``lerobot-rollout``
-(``main()``, in this process) with configs/lerobot/sim_rollout_pi05_rtc_spline.yaml; the policy is the
-one built here (the rollout's loader is handed it instead of reading 8 GB of random weights). The
-baseline (stock ``rtc``) runs in the same process right before ``ff_rtc``.
+The π0.5 is LeRobot's ``PI05Config`` defaults (gemma_2b + gemma_300m, 224 px, 10 flow steps,
+~4.1 B parameters; ``--image-size``, ``--inference-steps``, ``--tokenizer-max-length`` change them)
+with random weights (timings do not depend on them), so no weights are downloaded. The prompt is
+tokenised by the real PaliGemma tokenizer, which must be in the Hugging Face cache (gated: see
+docs/pi05-rtc.md; ``lerobot_ff.preflight`` says how to get it). The rollouts go through the stock
+``lerobot-rollout`` (``main()``, in this process) with configs/lerobot/sim_rollout_pi05_rtc_spline.yaml;
+the policy is the one built here (the rollout's loader is handed it instead of reading 8 GB of random
+weights). The baseline (stock ``rtc``) runs in the same process right before ``ff_rtc``.
 """
 
 from __future__ import annotations
@@ -29,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lerobot_ff import tiny_pi05
+from lerobot_ff.contracts import ACTION_KEYS
 
 REPO = Path(__file__).resolve().parents[1]  # the configs
 
@@ -38,6 +36,10 @@ CAMERAS = {"front": (320, 240), "wrist": (320, 240)}  # px, as sim_record.yaml
 TASK = "Pick up the cube and insert it into the square hole of the fixture."
 EXECUTION_HORIZON = 20  # actions, as the rollout config
 DELAY = 4  # actions frozen in the guidance for the timing
+STATE_DIM = ACTION_DIM = len(ACTION_KEYS)  # ur_ff: x.pos .. rz.pos (m, rad), gripper.pos
+# The normalisers' box (m, rad; gripper in [0, 1]) around the simulation's cube, for state and action.
+BOX_LOW = np.array([0.2, -0.4, 0.0, -np.pi, -np.pi, -np.pi, 0.0])
+BOX_HIGH = np.array([0.7, 0.4, 0.5, np.pi, np.pi, np.pi, 1.0])
 
 
 def sync(device: str) -> None:
@@ -56,44 +58,47 @@ def timed(function, repeats: int, device: str) -> list[float]:
     return samples
 
 
-def make_config(tiny: bool, device: str, dtype: str):
+def make_config(args):
+    from lerobot.configs import FeatureType, PolicyFeature
     from lerobot.policies.pi05 import PI05Config
+    from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-    inputs, outputs = tiny_pi05.ur_ff_features(CAMERAS)
-    extra = (
-        dict(
-            image_resolution=(tiny_pi05.IMAGE_SIZE, tiny_pi05.IMAGE_SIZE),
-            num_inference_steps=tiny_pi05.INFERENCE_STEPS,
-            tokenizer_max_length=tiny_pi05.TOKENIZER_MAX_LENGTH,
-        )
-        if tiny
-        else {}
-    )
+    inputs = {OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(STATE_DIM,))}
+    for name, (width, height) in CAMERAS.items():
+        inputs[f"{OBS_IMAGES}.{name}"] = PolicyFeature(type=FeatureType.VISUAL, shape=(3, height, width))
+    sizes = {
+        "image_resolution": None if args.image_size is None else (args.image_size, args.image_size),
+        "num_inference_steps": args.inference_steps,
+        "tokenizer_max_length": args.tokenizer_max_length,
+    }
     return PI05Config(
         input_features=inputs,
-        output_features=outputs,
-        device=device,
-        dtype=dtype,
-        gradient_checkpointing=not tiny,
+        output_features={ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,))},
+        device=args.device,
+        dtype=args.dtype,
+        gradient_checkpointing=args.gradient_checkpointing,
         push_to_hub=False,
-        **extra,
+        **{key: value for key, value in sizes.items() if value is not None},
     )
 
 
 def stats():
+    """Statistics of a state and action uniform in the box (every key the normalisers read)."""
     from lerobot.utils.constants import ACTION, OBS_STATE
 
-    low = np.array([0.2, -0.4, 0.0, -np.pi, -np.pi, -np.pi, 0.0])
-    high = np.array([0.7, 0.4, 0.5, np.pi, np.pi, np.pi, 1.0])
-    return {OBS_STATE: tiny_pi05.placeholder_stats(low, high), ACTION: tiny_pi05.placeholder_stats(low, high)}
+    low, high = BOX_LOW.astype(np.float32), BOX_HIGH.astype(np.float32)
+    span = high - low
+    uniform = {"min": low, "max": high, "mean": low + span / 2, "std": span / np.sqrt(12.0)}
+    uniform |= {f"q{q:02d}": low + span * q / 100 for q in (1, 10, 50, 90, 99)}
+    return {OBS_STATE: uniform, ACTION: uniform}
 
 
 def raw_batch(batch_size: int, chunk: int, with_action: bool) -> dict:
-    batch = {"observation.state": torch.rand(batch_size, tiny_pi05.STATE_DIM), "task": [TASK] * batch_size}
+    batch = {"observation.state": torch.rand(batch_size, STATE_DIM), "task": [TASK] * batch_size}
     for name, (width, height) in CAMERAS.items():
         batch[f"observation.images.{name}"] = torch.rand(batch_size, 3, height, width)
     if with_action:
-        batch["action"] = torch.rand(batch_size, chunk, tiny_pi05.ACTION_DIM)
+        batch["action"] = torch.rand(batch_size, chunk, ACTION_DIM)
         batch["action_is_pad"] = torch.zeros(batch_size, chunk, dtype=torch.bool)
     return batch
 
@@ -104,9 +109,10 @@ def bench_training(policy, preprocessor, args) -> dict:
     params = [p for p in policy.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=2.5e-5)
     policy.train()
+    bf16 = args.dtype == "bfloat16"
 
     def step():
-        with torch.autocast(device_type=device.split(":")[0], dtype=torch.bfloat16, enabled=not args.tiny):
+        with torch.autocast(device_type=device.split(":")[0], dtype=torch.bfloat16, enabled=bf16):
             loss, _ = policy.forward(batch)
         loss.backward()
         optimizer.step()
@@ -240,51 +246,59 @@ def rollout(engine: str, checkpoint: Path, policy, work: Path, args) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", required=True, help="JSON file to write")
-    parser.add_argument("--tiny", action="store_true", help="the tiny pi0.5 on the CPU (tests)")
-    parser.add_argument("--device", default=None, help="default: cuda, or cpu with --tiny")
-    parser.add_argument("--batch-size", type=int, default=None, help="training batch (default 32; tiny 2)")
+    parser.add_argument("--device", default="cuda")
+    parser.add_argument("--dtype", default="bfloat16", choices=["bfloat16", "float32"])
+    parser.add_argument("--image-size", type=int, default=None, help="px, square (default PI05Config's)")
+    parser.add_argument("--inference-steps", type=int, default=None, help="flow steps (default PI05Config's)")
+    parser.add_argument("--tokenizer-max-length", type=int, default=None, help="default PI05Config's")
+    parser.add_argument("--gradient-checkpointing", action=argparse.BooleanOptionalAction, default=True)
+    parser.add_argument("--batch-size", type=int, default=32, help="training batch")
     parser.add_argument("--train-steps", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=5, help="timed predict_action_chunk calls")
     parser.add_argument("--sim-seconds", type=float, default=20.0, help="each rollout's duration (s)")
     args = parser.parse_args(argv)
-    args.device = args.device or ("cpu" if args.tiny else "cuda")
-    args.batch_size = args.batch_size or (2 if args.tiny else 32)
     if args.device.startswith("cuda") and not torch.cuda.is_available():
-        raise SystemExit("no CUDA device: run with --tiny on a CPU")
+        raise SystemExit("no CUDA device: this benchmark is for a GPU (--device cpu runs it, very slowly)")
     from lerobot.policies.pi05 import PI05Policy
     from lerobot.policies.pi05.processor_pi05 import make_pi05_pre_post_processors
 
     import lerobot_ff  # noqa: F401  (ff_rtc, ur_ff)
+    from lerobot_ff.preflight import Pi05PreflightError, check_pi05_tokenizer
 
-    report: dict = {"tiny": args.tiny, "device": args.device}
+    try:
+        check_pi05_tokenizer()
+    except Pi05PreflightError as exc:
+        raise SystemExit(str(exc)) from None
+    config = make_config(args)
+    report: dict = {
+        "device": args.device,
+        "dtype": args.dtype,
+        "image_resolution": list(config.image_resolution),
+        "num_inference_steps": config.num_inference_steps,
+        "tokenizer_max_length": config.tokenizer_max_length,
+        "gradient_checkpointing": config.gradient_checkpointing,
+    }
     if args.device.startswith("cuda"):
         report["gpu"] = torch.cuda.get_device_name()
-    shrink = tiny_pi05.shrunk_pi05() if args.tiny else contextlib.nullcontext()
-    with tempfile.TemporaryDirectory() as tmp, shrink:
+    with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        hub = work / "hub"
-        tiny_pi05.install_stand_in_tokenizer(hub)
-        with tiny_pi05.use_hub_cache(hub):
-            config = make_config(args.tiny, args.device, "float32" if args.tiny else "bfloat16")
-            torch.manual_seed(0)
-            started = time.perf_counter()
-            policy = PI05Policy(config).to(args.device)
-            report["build_s"] = time.perf_counter() - started
-            report["parameters"] = sum(p.numel() for p in policy.parameters())
-            preprocessor, postprocessor = make_pi05_pre_post_processors(config, dataset_stats=stats())
-            checkpoint = work / "pretrained_model"  # config and processors only: the rollout reuses `policy`
-            config.save_pretrained(checkpoint)
-            preprocessor.save_pretrained(checkpoint)
-            postprocessor.save_pretrained(checkpoint)
-            report["training"] = bench_training(policy, preprocessor, args)
-            report["inference"] = bench_inference(policy, preprocessor, args)
-            report["rollouts"] = {e: rollout(e, checkpoint, policy, work, args) for e in ("rtc", "ff_rtc")}
+        torch.manual_seed(0)
+        started = time.perf_counter()
+        policy = PI05Policy(config).to(args.device)
+        report["build_s"] = time.perf_counter() - started
+        report["parameters"] = sum(p.numel() for p in policy.parameters())
+        preprocessor, postprocessor = make_pi05_pre_post_processors(config, dataset_stats=stats())
+        checkpoint = work / "pretrained_model"  # config and processors only: the rollout reuses `policy`
+        config.save_pretrained(checkpoint)
+        preprocessor.save_pretrained(checkpoint)
+        postprocessor.save_pretrained(checkpoint)
+        report["training"] = bench_training(policy, preprocessor, args)
+        report["inference"] = bench_inference(policy, preprocessor, args)
+        report["rollouts"] = {e: rollout(e, checkpoint, policy, work, args) for e in ("rtc", "ff_rtc")}
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
     Path(args.output).write_text(json.dumps(report, indent=2) + "\n")
     train, infer = report["training"], report["inference"]
-    print(
-        f"pi0.5 {'tiny' if args.tiny else 'full'} on {report.get('gpu', args.device)}: {report['parameters']:,} parameters"
-    )
+    print(f"pi0.5 on {report.get('gpu', args.device)}: {report['parameters']:,} parameters")
     print(
         f"  training step (batch {train['batch_size']}): {train['train_step_median_s']:.3f} s, peak {train['peak_memory_gib']} GiB"
     )

@@ -1,10 +1,10 @@
 """The few places where lerobot_ff wraps LeRobot internals: a version guard and a post-import hook.
 
 Wrappers of LeRobot internals (``--inference.type=ff_rtc``, the π0.5 preflight, the policy
-provenance guard, the tiny π0.5's shrink) are written against LeRobot :data:`SUPPORTED_LEROBOT_VERSION`,
-whose signatures ``tests/rollout/test_rollout_hook.py``, ``tests/policies/test_pi05_preflight.py``
-and ``tests/policies/test_tiny_pi05.py`` pin; on any other version
-:func:`require_supported_lerobot` refuses with a clear message.
+provenance guard, and the tests' tiny π0.5 shrink in tests/helpers) are written against LeRobot
+:data:`SUPPORTED_LEROBOT_VERSION`, whose signatures ``tests/rollout/test_rollout_hook.py``,
+``tests/policies/test_pi05_preflight.py`` and ``tests/policies/test_tiny_pi05.py`` pin; on any other
+version :func:`require_supported_lerobot` refuses with a clear message.
 
 :func:`when_imported` runs an installer once a LeRobot module has been imported: at once if it
 already is, otherwise from a one-shot import hook after that module has executed, so that

@@ -55,6 +55,10 @@ def resolve_hub_file(repo_or_dir: str | Path, filename: str, revision: str | Non
         return None
 
 
+def _where() -> str:
+    return "in the Hugging Face cache" if _offline() else "locally or on the Hub"
+
+
 def _how_to_get(repo: str, gated: bool, files: str = "") -> str:
     login = (
         f"accept its licence on https://huggingface.co/{repo} and log in (`hf auth login`), then "
@@ -67,7 +71,6 @@ def _how_to_get(repo: str, gated: bool, files: str = "") -> str:
 def check_pi05_files(pretrained: str | Path, revision: str | None = None) -> Path:
     """Raise :class:`Pi05PreflightError` unless the weights of ``pretrained`` and the PaliGemma
     tokenizer resolve; returns the weights file."""
-    where = "in the Hugging Face cache" if _offline() else "locally or on the Hub"
     weights = resolve_hub_file(pretrained, WEIGHTS_FILE, revision)
     if weights is None:
         fix = (
@@ -76,15 +79,20 @@ def check_pi05_files(pretrained: str | Path, revision: str | None = None) -> Pat
             else _how_to_get(str(pretrained), gated=False)
         )
         raise Pi05PreflightError(
-            f"π0.5 weights {pretrained}/{WEIGHTS_FILE} not found {where}: LeRobot would silently "
+            f"π0.5 weights {pretrained}/{WEIGHTS_FILE} not found {_where()}: LeRobot would silently "
             f"run a randomly initialised model. Get them: {fix}."
         )
+    check_pi05_tokenizer()
+    return weights
+
+
+def check_pi05_tokenizer() -> None:
+    """Raise :class:`Pi05PreflightError` unless the PaliGemma tokenizer π0.5's processors load resolves."""
     if resolve_hub_file(TOKENIZER_REPO, TOKENIZER_FILE) is None:
         raise Pi05PreflightError(
-            f"the π0.5 tokenizer {TOKENIZER_REPO} ({TOKENIZER_FILE}) is not {where}. It is gated: "
+            f"the π0.5 tokenizer {TOKENIZER_REPO} ({TOKENIZER_FILE}) is not {_where()}. It is gated: "
             f"{_how_to_get(TOKENIZER_REPO, gated=True, files=TOKENIZER_FILES)}."
         )
-    return weights
 
 
 @contextlib.contextmanager

@@ -42,8 +42,8 @@ def fake_ur(monkeypatch):
 @pytest.fixture(scope="session")
 def tiny_pi05(tmp_path_factory):
     """(checkpoint dir, hub cache dir): a tiny π0.5 for ur_ff and the stand-in tokenizer's cache
-    (lerobot_ff/tiny_pi05.py). Load it under ``shrunk_pi05()`` and ``use_hub_cache(hub)``."""
-    from lerobot_ff.tiny_pi05 import make_tiny_pi05_checkpoint
+    (tests/helpers/tiny_pi05.py). Load it under ``shrunk_pi05()`` and ``use_hub_cache(hub)``."""
+    from tests.helpers.tiny_pi05 import make_tiny_pi05_checkpoint
 
     root = tmp_path_factory.mktemp("tiny_pi05")
     return make_tiny_pi05_checkpoint(root), root / "hub"

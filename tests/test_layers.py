@@ -34,7 +34,6 @@ ALLOWED = {
     "rollout": {"compat"},  # --inference.type=ff_rtc
     "preflight": {"compat"},  # the pi0.5 preflight
     "policy_provenance": {"compat", "contracts", "rendezvous"},
-    "tiny_pi05": {"compat"},  # the untrained small pi0.5 (LeRobot's own, shrunk)
     "view": {"contracts", "control", "datasets", "trajectory", "viz"},
 }
 BELOW_THE_TOP = set(ALLOWED)

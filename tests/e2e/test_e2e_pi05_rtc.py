@@ -1,5 +1,5 @@
 """π0.5 with Real-Time Chunking end to end, through the stock CLIs: ``lerobot-train`` fine-tunes the
-tiny π0.5 (lerobot_ff/tiny_pi05.py, as ``policy.pretrained_path``) for a few steps on the session's
+tiny π0.5 (tests/helpers/tiny_pi05.py, as ``policy.pretrained_path``) for a few steps on the session's
 small simulation recording converted to splines, with configs/lerobot/train_pi05_spline.yaml; then
 ``lerobot-rollout`` runs it with sim_rollout_pi05_rtc_spline.yaml in real-time simulation for a few
 seconds, once with ``--inference.type=ff_rtc`` and once with the stock ``rtc``.
@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from lerobot_ff.benchmarks.seams import jerk_outliers
-from lerobot_ff.tiny_pi05 import (
+from tests.helpers.cli import CONFIGS, run_cli
+from tests.helpers.tiny_pi05 import (
     IMAGE_SIZE,
     INFERENCE_STEPS,
     TOKENIZER_MAX_LENGTH,
     make_tiny_pi05_checkpoint,
 )
-from tests.helpers.cli import CONFIGS, run_cli
 
 pytestmark = pytest.mark.slow
 

@@ -26,8 +26,8 @@ def run_cli(
     (stdout and stderr). A non-zero exit fails the test with the end of that output (``fails``: a
     zero exit does, the command must refuse).
 
-    With ``tiny_pi05_hub`` (the hub cache of lerobot_ff/tiny_pi05.py) the script runs through
-    ``python -m lerobot_ff.tiny_pi05 run``: the stock entry point with the tiny π0.5 sizes in place
+    With ``tiny_pi05_hub`` (the hub cache of tests/helpers/tiny_pi05.py) the script runs through
+    ``python -m tests.helpers.tiny_pi05 run``: the stock entry point with the tiny π0.5 sizes in place
     and the stand-in tokenizer found in that cache."""
     env = {
         **os.environ,
@@ -39,7 +39,8 @@ def run_cli(
     command = [str(BIN / name)]
     if tiny_pi05_hub is not None:
         env["HF_HUB_CACHE"] = str(tiny_pi05_hub)
-        command = [sys.executable, "-m", "lerobot_ff.tiny_pi05", "run", name]
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+        command = [sys.executable, "-m", "tests.helpers.tiny_pi05", "run", name]
     proc = subprocess.run(
         [*command, *args],
         cwd=cwd,

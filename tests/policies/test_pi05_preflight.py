@@ -11,7 +11,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from lerobot_ff import preflight
-from lerobot_ff.tiny_pi05 import TOKENIZER_REPO, parameter_count, shrunk_pi05, use_hub_cache
+from tests.helpers.tiny_pi05 import TOKENIZER_REPO, parameter_count, shrunk_pi05, use_hub_cache
 
 
 def load(checkpoint):

@@ -2,11 +2,13 @@
 pinned here, another LeRobot is refused, and the stock sizes are back after the context."""
 
 import inspect
+import sys
 
 import pytest
 from lerobot.policies.pi05 import modeling_pi05
 
-from lerobot_ff import compat, tiny_pi05
+from lerobot_ff import compat
+from tests.helpers import tiny_pi05
 
 REPLACED = {  # name in modeling_pi05 -> the parameters the tiny builders are called with
     "get_gemma_config": ("variant",),
@@ -38,6 +40,21 @@ def test_another_lerobot_is_refused(monkeypatch):
             pass
 
 
-def test_the_command_line_says_how_to_use_it(capsys):
+def test_the_launcher_says_how_to_use_it(capsys):
     assert tiny_pi05.main(["rollout"]) == 2
-    assert "python -m lerobot_ff.tiny_pi05 make DIR" in capsys.readouterr().err
+    assert "python -m tests.helpers.tiny_pi05 run" in capsys.readouterr().err
+
+
+def test_the_launcher_runs_a_script_under_the_shrink(tmp_path, capsys, monkeypatch):
+    """A script run by path sees the tiny sizes, knowing nothing of this helper; then they are gone."""
+    script = tmp_path / "probe.py"
+    script.write_text(
+        "import sys\n"
+        "from lerobot.policies.pi05 import modeling_pi05\n"
+        "print(sys.argv[1:], modeling_pi05.get_gemma_config('gemma_2b').width)\n"
+    )
+    monkeypatch.setattr(sys, "argv", ["pytest"])
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    assert tiny_pi05.main(["run", str(script), "--flag"]) == 0
+    assert capsys.readouterr().out.strip() == f"['--flag'] {tiny_pi05.WIDTH}"
+    assert modeling_pi05.get_gemma_config("gemma_2b").width > tiny_pi05.WIDTH

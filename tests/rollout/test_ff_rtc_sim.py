@@ -16,8 +16,8 @@ import torch
 
 from lerobot_ff.rollout.engine import FFRTCInferenceEngine
 from lerobot_ff.rollout.queue import FFActionQueue
-from lerobot_ff.tiny_pi05 import shrunk_pi05, use_hub_cache
 from tests.helpers.cli import CONFIGS
+from tests.helpers.tiny_pi05 import shrunk_pi05, use_hub_cache
 
 pytestmark = pytest.mark.slow
 

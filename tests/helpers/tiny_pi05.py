@@ -1,7 +1,7 @@
-"""A tiny π0.5 for trying the π0.5 + RTC path on a CPU: untrained, its size only, never a policy
-to deploy. LeRobot's real ``PI05Policy`` with its Gemma/PaliGemma configs shrunk (0.35 M parameters),
-and a stand-in PaliGemma tokenizer built locally (the real one is gated and needs the network).
-The test suite and ``benchmarks/gpu_pi05.py`` use it too.
+"""A tiny π0.5 for the CPU: LeRobot's real ``PI05Policy`` with its Gemma/PaliGemma configs shrunk
+(0.35 M parameters), and a stand-in PaliGemma tokenizer built locally (the real one is gated and
+unreachable here). Test code only: nothing of this ships in the package; users load the real
+``lerobot/pi05_base`` through LeRobot (guarded by ``lerobot_ff.preflight``).
 
 - :func:`shrunk_pi05` (a context manager) makes LeRobot 0.6.1's ``modeling_pi05`` build every Gemma
   variant 64 wide and 2 deep, a one-layer SigLIP of width 32 and a 512-token vocabulary. Everything
@@ -17,14 +17,10 @@ The test suite and ``benchmarks/gpu_pi05.py`` use it too.
 - :func:`make_tiny_pi05_checkpoint` saves a ``pretrained_model`` directory (config, random weights
   and the pre/post-processors) for ``ur_ff``'s features, loadable with ``--policy.path`` or as
   ``--policy.pretrained_path`` of ``lerobot-train``.
-
-From the shell (docs/pi05-rtc.md, *Trying it on a CPU*)::
-
-    python -m lerobot_ff.tiny_pi05 make DIR                 # DIR/tiny_pi05/pretrained_model, DIR/hub
-    HF_HUB_CACHE=DIR/hub python -m lerobot_ff.tiny_pi05 run lerobot-rollout ARGS...
-
-``run`` starts a stock LeRobot console script (``lerobot-train``, ``lerobot-rollout``) in a process
-where the shrink is in place.
+- ``python -m tests.helpers.tiny_pi05 run TARGET ARGS...`` (the repository on ``PYTHONPATH``) runs
+  ``TARGET`` in a process where the shrink is in place: a stock console script (``lerobot-train``,
+  ``lerobot-rollout``: its entry point) or a Python script (a path ending in ``.py``, run as
+  ``__main__``: ``benchmarks/gpu_pi05.py``, which knows nothing of this module).
 """
 
 from __future__ import annotations
@@ -32,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import importlib.metadata
 import json
+import runpy
 import sys
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -102,7 +99,7 @@ def _tiny_expert(stock_class):
 @contextlib.contextmanager
 def shrunk_pi05() -> Iterator[None]:
     """Within the context, LeRobot's pi05 builds the tiny sizes of this module (then restores them)."""
-    require_supported_lerobot("lerobot_ff.tiny_pi05 (it replaces builders of LeRobot's modeling_pi05)")
+    require_supported_lerobot("tests.helpers.tiny_pi05 (it replaces builders of LeRobot's modeling_pi05)")
     from lerobot.policies.pi05 import modeling_pi05 as modeling
 
     saved = {
@@ -263,36 +260,31 @@ def parameter_count(policy) -> int:
     return sum(p.numel() for p in policy.parameters())
 
 
-# --- stock console scripts with the shrink in place ----------------------------------------------
+# --- stock console scripts and scripts with the shrink in place ----------------------------------
 
 
-def run_console_script(name: str, args: list[str]) -> int:
-    """Run the installed console script ``name`` (its entry point) with ``args`` under :func:`shrunk_pi05`."""
-    (entry,) = [ep for ep in importlib.metadata.entry_points(group="console_scripts") if ep.name == name]
-    main = entry.load()
-    sys.argv = [name, *args]
+def run_under_shrink(target: str, args: list[str]) -> int:
+    """Run ``target`` with ``args`` under :func:`shrunk_pi05`: the installed console script of that
+    name (its entry point), or the Python script at that path (``.py``) as ``__main__``."""
+    sys.argv = [target, *args]
     with shrunk_pi05():
-        result = main()
-    return int(result or 0)
+        if target.endswith(".py"):
+            sys.path.insert(0, str(Path(target).resolve().parent))  # as ``python SCRIPT`` does
+            runpy.run_path(target, run_name="__main__")
+            return 0
+        (entry,) = [
+            ep for ep in importlib.metadata.entry_points(group="console_scripts") if ep.name == target
+        ]
+        return int(entry.load()() or 0)
 
 
-USAGE = (
-    "usage: python -m lerobot_ff.tiny_pi05 make DIR\n"
-    "       python -m lerobot_ff.tiny_pi05 run <console script> ARGS...   (HF_HUB_CACHE=DIR/hub)"
-)
+USAGE = "usage: python -m tests.helpers.tiny_pi05 run <console script | script.py> ARGS..."
 
 
 def main(argv: list[str]) -> int:
-    """``make DIR``: save a tiny checkpoint and its hub cache under DIR; ``run SCRIPT ARGS``: run a stock
-    console script with the shrink in place."""
-    if len(argv) == 2 and argv[0] == "make":
-        checkpoint = make_tiny_pi05_checkpoint(Path(argv[1]))
-        print(
-            f"{checkpoint}\nuntrained, for trying the commands only; set HF_HUB_CACHE={Path(argv[1]) / 'hub'}"
-        )
-        return 0
+    """``run TARGET ARGS``: :func:`run_under_shrink`."""
     if len(argv) >= 2 and argv[0] == "run":
-        return run_console_script(argv[1], argv[2:])
+        return run_under_shrink(argv[1], argv[2:])
     print(USAGE, file=sys.stderr)
     return 2
 
