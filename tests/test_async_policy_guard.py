@@ -22,9 +22,9 @@ from lerobot_ff.contracts import CHECKPOINT_PROVENANCE_FILE, POLICY_PREPROCESSOR
 from lerobot_ff.robots.ur_ff import UrFfConfig
 from lerobot_ff.robots.ur_ff import policy_guard as guard_module
 from lerobot_ff.robots.ur_ff.policy_guard import OPT_IN, PROVENANCE_OPTION, PolicyMismatchError
-from lerobot_ff.tiny_pi05 import use_hub_cache
 from tests.helpers.checkpoints import FPS, hub_cache_with, recorded_sidecar, trained_checkpoint
 from tests.helpers.robots import pose_action, pose_of
+from tests.helpers.tiny_pi05 import use_hub_cache
 
 ON_THE_SERVER = "/srv/gpu-box/outputs/train/act/checkpoints/last/pretrained_model"  # not on this machine
 
