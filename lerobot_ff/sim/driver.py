@@ -7,7 +7,7 @@ commands, from four pieces that share one MuJoCo model and data:
   joint position servos;
 - :class:`lerobot_ff.sim.wrist.WristSensor`: the wrist force/torque sensor (``read_state``'s wrench);
 - :class:`lerobot_ff.sim.task.CubeInHoleTask`: the trial (cube start, the cone's drops, success,
-  insertion force);
+  insertion force, the placement probe and the failure cause);
 - :class:`lerobot_ff.sim.cameras.SceneCameras`: camera images (``render``; ``render_all``: the cameras of
   one instant, rendered in parallel).
 
@@ -319,6 +319,12 @@ class MujocoDriver:
         (s since the reset)."""
         with self.lock:
             return self.task.state()
+
+    def trial_outcome(self, force_stopped: bool) -> dict:
+        """The trial's placement probe and its outcome as one cause, given whether the safety layer
+        stopped the robot (:meth:`lerobot_ff.sim.task.CubeInHoleTask.outcome`)."""
+        with self.lock:
+            return self.task.outcome(force_stopped)
 
     # --- cameras ------------------------------------------------------------------------------------
 

@@ -6,7 +6,9 @@ Every drop through the hole then leaves through a random gap between the fixture
 turns the deflection cone about the hole axis (:meth:`CubeInHoleTask.aim_cone`) at each start and
 each time the cube enters the hole region from above, by rotating the cone geom's compiled pos and
 quat (MuJoCo re-centres mesh geoms, so the mesh's vertices are left alone). The cube is never moved
-by hand during a trial, so the next trial starts where the physics dropped it. Randomness comes
+by hand during a trial, so the next trial starts where the physics dropped it. A
+:class:`~lerobot_ff.sim.placement.PlacementProbe` per trial records whether the cube was lifted and
+where it was at the first insertion attempt; :meth:`CubeInHoleTask.outcome` names the trial's cause. Randomness comes
 from :attr:`CubeInHoleTask.rng`, the cube's place drawn before the cone's direction.
 
 The caller holds the driver's lock around every method.
@@ -18,6 +20,7 @@ import numpy as np
 
 from lerobot_ff.sim import scene
 from lerobot_ff.sim.headless import mujoco
+from lerobot_ff.sim.placement import PlacementProbe, failure_cause
 from lerobot_ff.sim.wrist import WristSensor
 
 
@@ -34,6 +37,8 @@ class CubeInHoleTask:
         cube_joint = model.joint("cube_joint")
         self._cube_qadr = cube_joint.qposadr[0]
         self._cube_dofadr = cube_joint.dofadr[0]
+        self._cube_geom = model.geom("cube").id
+        self._pad_geoms = (model.geom("left_pad").id, model.geom("right_pad").id)
         self._cone_geom = model.geom("cone").id
         self._cone_pos = model.geom_pos[self._cone_geom].copy()  # compiled, fixture frame
         self._cone_quat = model.geom_quat[self._cone_geom].copy()
@@ -42,6 +47,7 @@ class CubeInHoleTask:
         self.cone_direction = self._cone_modelled  # rad (base frame): where the next drop goes
         self._cube_in_hole = False  # the cube was in the hole region at the last period
         self.monitor = scene.TaskMonitor(self.hole, start_t=float(data.time))
+        self.probe = PlacementProbe(self.hole, float(data.time), float(data.xpos[self._cube_body][2]))
 
     def start(self, t: float) -> None:
         """A new trial at time ``t`` (s): the cube at a random resting place, the cone at a random gap."""
@@ -49,6 +55,7 @@ class CubeInHoleTask:
         self.aim_cone(scene.random_drop_direction(self.rng, self._leg_gaps))
         self.place_cube(position, yaw)
         self.monitor = scene.TaskMonitor(self.hole, start_t=float(t))
+        self.probe = PlacementProbe(self.hole, float(t), float(position[2]))
 
     def aim_cone(self, direction: float) -> None:
         """Turn the cone so that it drops the next cube towards ``direction`` (rad, base frame)."""
@@ -84,6 +91,35 @@ class CubeInHoleTask:
         mujoco.mju_quat2Vel(rotvec, self.data.xquat[self._cube_body], 1.0)
         return np.concatenate([self.data.xpos[self._cube_body], rotvec])
 
+    def cube_held(self) -> bool:
+        """Whether the cube touches both finger pads."""
+        contact = self.data.contact
+        count = self.data.ncon
+        pairs = zip(contact.geom1[:count].tolist(), contact.geom2[:count].tolist(), strict=True)
+        touching = {b if a == self._cube_geom else a for a, b in pairs if self._cube_geom in (a, b)}
+        return all(pad in touching for pad in self._pad_geoms)
+
+    def outcome(self, force_stopped: bool) -> dict:
+        """The trial's placement probe and its cause (:mod:`lerobot_ff.sim.placement`), given whether
+        the safety layer stopped the robot: ``cause``, ``cube_lifted``, ``cube_held`` and
+        ``placement`` (:meth:`~lerobot_ff.sim.placement.Placement.to_dict`, None without an attempt)."""
+        held = self.cube_held()
+        placement = self.probe.placement
+        cause = failure_cause(
+            self.hole,
+            success=self.monitor.success,
+            force_stopped=force_stopped,
+            lifted=self.probe.lifted,
+            placement=placement,
+            cube_held=held,
+        )
+        return {
+            "cause": cause,
+            "cube_lifted": self.probe.lifted,
+            "cube_held": held,
+            "placement": None if placement is None else placement.to_dict(),
+        }
+
     def state(self) -> dict:
         """The trial so far (see :meth:`lerobot_ff.sim.driver.MujocoDriver.task_state`)."""
         cube = self.cube_pose()
@@ -100,8 +136,10 @@ class CubeInHoleTask:
 
     def after_period(self) -> None:
         """Watch the cube after a control period: aim the cone when it enters the hole from above,
-        record the insertion force while it is in the hole region, count it through."""
+        record the insertion force while it is in the hole region, count it through, probe its
+        placement."""
         cube = self.data.xpos[self._cube_body]
+        self.probe.update(float(self.data.time), cube, self.data.xmat[self._cube_body].reshape(3, 3))
         in_hole = self.hole.in_hole_region(cube)
         if in_hole and not self._cube_in_hole and cube[2] > self.hole.top_z:
             # entering from above: the cone is at least the plate's thickness below the cube

@@ -12,38 +12,14 @@ import mujoco  # noqa: E402
 
 from lerobot_ff.sim import scene  # noqa: E402
 from lerobot_ff.sim.driver import MujocoDriver  # noqa: E402
-from tests.helpers.sim import FIXTURE_DIMENSIONS_M, advance, hole_at  # noqa: E402
-
-
-def servo_to(driver: MujocoDriver, pose: np.ndarray, seconds: float) -> None:
-    for _ in range(round(seconds / driver.period_s)):
-        driver.command_pose(pose, driver.period_s, lookahead_time=0.1, gain=300)
-        driver.wait_period(driver.init_period())
-
-
-def tool_down(yaw: float) -> np.ndarray:
-    """Rotation vector (3,) of the tool pointing down, turned by ``yaw`` rad about the vertical."""
-    return np.pi * np.array([np.cos(yaw / 2), np.sin(yaw / 2), 0.0])
-
-
-def grasp_cube(driver: MujocoDriver) -> np.ndarray:
-    """Pick the cube from the table (fingertips 22 mm above its bottom); returns the TCP pose."""
-    cube = driver.cube_pose()
-    rot = tool_down(cube[5])
-    servo_to(driver, np.concatenate([cube[:3] + [0, 0, 0.08], rot]), 1.5)
-    grasp = np.concatenate([cube[:3] + [0, 0, 0.002], rot])
-    servo_to(driver, grasp, 1.0)
-    driver.gripper.move(1.0)
-    servo_to(driver, grasp, 0.6)
-    return grasp
-
-
-def drop_over_hole(driver: MujocoDriver, offset: float, yaw: float = 0.0) -> None:
-    hole = driver.hole
-    driver.place_cube(
-        np.array([hole.centre[0] + offset, hole.centre[1], hole.top_z + hole.cube_half + 0.003]), yaw
-    )
-    advance(driver, 1.5)
+from tests.helpers.sim import (  # noqa: E402
+    FIXTURE_DIMENSIONS_M,
+    advance,
+    drop_over_hole,
+    grasp_cube,
+    hole_at,
+    servo_to,
+)
 
 
 def test_hole_leaves_one_millimetre_of_clearance(driver):
