@@ -8,7 +8,9 @@
   vs measured TCP position and the tracking error over one episode per controller, the transfer
   phase shaded;
 - ``seam_jumps.png``, when the episodes have them (policy rollouts; teleoperation has no action
-  chunks): the reference velocity jump at chunk seams beside the one at other frames.
+  chunks): the reference velocity jump at chunk seams beside the one at other frames;
+- ``success_by_placement.png``, when the episodes have a placement probe (policy rollouts): the
+  success rate against the cube's offset from the hole axis at its first insertion attempt, per row.
 
 :func:`plot_episode` draws one recorded episode (``lerobot_ff.view.load_episode``): its 500 Hz
 reference and measured pose, its frame-rate actions and, for a converted dataset, the spline.
@@ -320,6 +322,70 @@ def _moving_axis(t: np.ndarray, x_d: np.ndarray, transfer: list) -> int:
     return int(np.argmax(np.ptp(window, axis=0)))
 
 
+CAPTURE_MM = (
+    1.5  # the study's fixture: half the clearance plus the chamfer (lerobot_ff.sim.placement.capture_m)
+)
+PLACEMENT_BINS_MM = (0.0, 0.5, 1.0, CAPTURE_MM, 2.0, 3.0, 5.0, 10.0, np.inf)
+"""Edges (mm) of the offset bins of :func:`plot_success_by_placement`: the clearance (0.5 mm a side)
+and the chamfer's capture are edges."""
+
+
+def has_placements(records: list[dict]) -> bool:
+    return any(record.get("placement_offset_m") is not None for record in records)
+
+
+def plot_success_by_placement(records: list[dict], path: str | Path) -> Path:
+    """Per row: the fraction of the trials whose first insertion attempt was within each offset bin
+    (:data:`PLACEMENT_BINS_MM`, the cube centre's distance from the hole axis) that succeeded, the
+    number of those trials beside each point; trials without an attempt are left out (the failure
+    table counts them). ValueError without placements."""
+    if not has_placements(records):
+        raise ValueError("no episode has placement_offset_m: placements come from the probe's rollouts")
+    plt = _pyplot()
+    placed = [r for r in records if r.get("placement_offset_m") is not None]
+    by_row: dict[str, list[dict]] = {}
+    for record in placed:
+        by_row.setdefault(record["controller"], []).append(record)
+    edges = np.array(PLACEMENT_BINS_MM)
+    names = [
+        f"{low:g}–{high:g}" if np.isfinite(high) else f"> {low:g}"
+        for low, high in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    fig, ax = plt.subplots(figsize=(MIN_FIGURE_WIDTH_IN + 1.6, 4.2))
+    rows = sorted(by_row, key=_rank)
+    for shift, name in zip(np.linspace(-0.2, 0.2, len(rows)), rows, strict=True):
+        offsets_mm = np.array([r["placement_offset_m"] for r in by_row[name]]) * 1e3
+        success = np.array([bool(r["success"]) for r in by_row[name]])
+        bins = np.digitize(offsets_mm, edges[1:-1])
+        counts = np.bincount(bins, minlength=len(names))
+        rates = np.bincount(bins, weights=success, minlength=len(names)) / np.maximum(counts, 1)
+        shown = counts > 0
+        x = np.arange(len(names))[shown] + shift
+        ax.plot(
+            x,
+            rates[shown],
+            "o",
+            color=_colour(name),
+            linestyle=LINESTYLES.get(name, "-"),
+            label=_label(name),
+        )
+        for xi, rate, count in zip(x, rates[shown], counts[shown], strict=True):
+            ax.annotate(
+                str(count), (xi, rate), textcoords="offset points", xytext=(0, 5), fontsize=6, ha="center"
+            )
+    capture = PLACEMENT_BINS_MM.index(CAPTURE_MM) - 0.5  # between the bins either side of the edge
+    ax.axvline(capture, color="black", linewidth=0.8, linestyle="--")
+    ax.text(capture + 0.05, 1.05, f"chamfer's capture, {CAPTURE_MM:g} mm", fontsize=7)
+    ax.set_xticks(range(len(names)), names, fontsize=8)
+    ax.set_xlabel("offset of the cube from the hole axis at its first insertion attempt (mm)")
+    ax.set_ylabel("fraction of those trials succeeded")
+    ax.set_ylim(-0.02, 1.1)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right", frameon=False)
+    ax.set_title("Success against placement (number of trials beside each point)", fontsize=10)
+    return _save(plt, fig, path)
+
+
 def _save(plt, fig, path: str | Path, bottom: float = 0.0) -> Path:
     """Write ``fig`` as a PNG at ``DPI``; ``bottom``: fraction of the height kept free (a legend)."""
     path = Path(path)
@@ -352,4 +418,6 @@ def plot_all(document: dict, output_dir: str | Path) -> list[Path]:
         )
     if has_seam_jumps(document["episodes"]):
         paths.append(plot_seam_jumps(document["episodes"], output_dir / "seam_jumps.png"))
+    if has_placements(document["episodes"]):
+        paths.append(plot_success_by_placement(document["episodes"], output_dir / "success_by_placement.png"))
     return paths

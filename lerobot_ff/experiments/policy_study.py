@@ -70,6 +70,7 @@ from lerobot_ff.experiments.episode import (
     send_and_check,
     tracking_rms_m,
 )
+from lerobot_ff.experiments.failures import failures_table, summarise_failures, trial_fields
 from lerobot_ff.experiments.results import RESULTS_FILE
 
 EXPERIMENT = "policy_study"
@@ -151,6 +152,7 @@ class PolicyStudyConfig:
     first_seed: int = 0  # rollout scene seeds first_seed .. first_seed + trials - 1
     timeout_s: float = 20.0
     workers: int = 2  # processes for the recordings and the rollouts
+    build_missing: bool = True  # record and train what the cache lacks (the probe preset: refuse to)
     # where
     cache_dir: str = "outputs/policy_study/cache"
     output_dir: str = "outputs/policy_study/run"
@@ -165,6 +167,12 @@ class PolicyStudyConfig:
         for name in ("demonstrations", "trials", "steps", "batch_size", "workers", "torch_threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        demo_seeds = range(self.demo_first_seed, self.demo_first_seed + self.demo_candidates)
+        if set(demo_seeds) & set(range(self.first_seed, self.first_seed + self.trials)):
+            raise ValueError(
+                f"rollout seeds {self.first_seed}..{self.first_seed + self.trials - 1} overlap the "
+                f"demonstrations' candidate seeds {demo_seeds.start}..{demo_seeds.stop - 1}: keep them held out"
+            )
         if round(self.rate_hz) != self.rate_hz:
             raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
@@ -204,7 +212,7 @@ class PolicyStudyConfig:
     def settings(self) -> dict:
         """What defines the results: everything but where they go, the parallelism and the bars."""
         settings = asdict(self)
-        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads"):
+        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads", "build_missing"):
             settings.pop(key)
         return settings
 
@@ -221,6 +229,15 @@ def cached(folder: Path, settings: dict) -> bool:
 
 def mark_done(folder: Path, settings: dict) -> None:
     (folder / CACHE_MARK).write_text(json.dumps(settings, indent=1, sort_keys=True))
+
+
+def refuse_to_build(config: PolicyStudyConfig, stage: str, folder: Path) -> None:
+    """Raise unless ``config.build_missing``: the stage's cache ``folder`` lacks what it needs."""
+    if not config.build_missing:
+        raise FileNotFoundError(
+            f"no cached {stage} with these settings in {folder} (build_missing=false: the probe runs on "
+            "cached checkpoints only); build them with the same settings and build_missing=true"
+        )
 
 
 # --- stage 1: demonstrations ------------------------------------------------------------------------
@@ -242,6 +259,7 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
     roots = {name: folder / name for name in DATASETS}
     if cached(folder, settings):
         return roots, True
+    refuse_to_build(config, "demonstrations", folder)
     if folder.exists():
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
@@ -389,6 +407,7 @@ def trainings(
         folder = Path(config.cache_dir) / "train" / f"{dataset}_{stage_key(settings)}"
         models[dataset] = folder / "run" / "checkpoints" / "last" / "pretrained_model"
         if not cached(folder, settings):
+            refuse_to_build(config, f"{dataset} policy", folder)
             pending.append((dataset, folder, settings))
     trained = [dataset for dataset, _, _ in pending]
     bar = tqdm(
@@ -536,6 +555,7 @@ def rollout(job: RolloutJob) -> list[dict]:
                     break
             wall = time.perf_counter() - wall
             task, sim_time, telemetry = episode_end(robot, t0)
+            outcome = robot.driver.trial_outcome(force_stopped=error is not None)
         finally:
             robot.disconnect()
         seam, interior = velocity_jumps(telemetry, frames, job.rate_hz, period)
@@ -563,6 +583,7 @@ def rollout(job: RolloutJob) -> list[dict]:
                 "sim_time_s": float(sim_time),
                 "wall_time_s": float(wall),
                 "error": error,
+                **trial_fields(outcome),
             }
         )
     return records
@@ -662,6 +683,9 @@ def table_ii(summaries: list[dict]) -> str:
         f"\nN: successful trials (completion times are theirs). Paper: π0.5 on the real cell; its spline "
         f"policy reached {PAPER_SPLINE_SUCCESS_BY_20_S:.1%} success by 20 s."
     )
+    failures = failures_table(summaries)
+    if failures is not None:
+        lines.append(f"\n{failures}")
     return "\n".join(lines)
 
 
@@ -675,6 +699,7 @@ def summarise_study(records: list[dict]) -> list[dict]:
         jumps = [r["seam_velocity_jump_mean_mps"] for r in records if group_key(r) == key]
         jumps = [j for j in jumps if j is not None]
         summary["seam_jump_mean_mps"] = float(np.mean(jumps)) if jumps else None
+        summary["failures"] = summarise_failures([r for r in records if group_key(r) == key])
     return summaries
 
 
@@ -684,7 +709,7 @@ def is_study(document: dict) -> bool:
 
 def write_report(document: dict, output_dir: Path, plots: bool = True) -> dict[str, Path]:
     """``table_ii.md`` and (``plots``) the plots (cumulative success, completion times, seam
-    jumps) of a study's results document into ``output_dir``; the files by name."""
+    jumps, success by placement) of a study's results document into ``output_dir``; the files by name."""
     from lerobot_ff.experiments.plots import plot_all
 
     output_dir = Path(output_dir)

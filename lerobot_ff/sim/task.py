@@ -102,7 +102,8 @@ class CubeInHoleTask:
     def outcome(self, force_stopped: bool) -> dict:
         """The trial's placement probe and its cause (:mod:`lerobot_ff.sim.placement`), given whether
         the safety layer stopped the robot: ``cause``, ``cube_lifted``, ``cube_held`` and
-        ``placement`` (:meth:`~lerobot_ff.sim.placement.Placement.to_dict`, None without an attempt)."""
+        ``placement`` (:meth:`~lerobot_ff.sim.placement.Placement.to_dict` and ``within_capture``;
+        None without an attempt)."""
         held = self.cube_held()
         placement = self.probe.placement
         cause = failure_cause(
@@ -117,7 +118,9 @@ class CubeInHoleTask:
             "cause": cause,
             "cube_lifted": self.probe.lifted,
             "cube_held": held,
-            "placement": None if placement is None else placement.to_dict(),
+            "placement": None
+            if placement is None
+            else {**placement.to_dict(), "within_capture": placement.within_capture(self.hole)},
         }
 
     def state(self) -> dict:

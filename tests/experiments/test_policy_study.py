@@ -25,35 +25,9 @@ from lerobot_ff.experiments.policy_study import (
     velocity_jumps,
 )
 from lerobot_ff.experiments.results import results_document, write_results
+from tests.helpers.study import study_records
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def study_records(times: dict[str, list[float | None]]) -> list[dict]:
-    """Trial records of the rows in ``times`` (None: a failed trial), as rollouts write them."""
-    records = []
-    for row, values in times.items():
-        for seed, value in enumerate(values):
-            records.append(
-                {
-                    "index": len(records),
-                    "controller": row,
-                    "welch_alternative": ROWS[row].welch_alternative,
-                    "rate_hz": 15.0,
-                    "stiffness_n_per_m": 500.0,
-                    "mass_kg": 5.0,
-                    "seed": seed,
-                    "timeout_s": 20.0,
-                    "success": value is not None,
-                    "completion_time_s": value,
-                    "transfer_rms_error_m": 0.002,
-                    "insertion_force_peak_n": 10.0 + seed,
-                    "seam_velocity_jump_mean_mps": 0.05 if row != "spline_velocity" else 0.001,
-                    "interior_velocity_jump_mean_mps": 0.01,
-                    "sim_time_s": value or 20.0,
-                }
-            )
-    return records
 
 
 TIMES = {
@@ -224,6 +198,7 @@ def test_record_episodes_end_after_the_frames_asked_for():
         ({"rows": ["finite_difference"]}, "baseline"),
         ({"rows": ["nope", "position"]}, "rows"),
         ({"trials": 0}, "trials"),
+        ({"first_seed": 1150, "trials": 100}, "held out"),  # rollouts on demonstration seeds
     ],
 )
 def test_config_refuses_bad_values(kwargs, match):
@@ -244,24 +219,41 @@ def test_lerobot_ff_report_redraws_a_studys_table_and_plots(tmp_path):
     assert {s["controller"] for s in document["summary"]} == set(TIMES)
 
 
-@pytest.mark.slow
-def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(tmp_path):
-    """Recording, conversion, three lerobot-train runs, rollouts of every row, the report; then a
-    re-run that takes the datasets and checkpoints from the cache."""
+CONFIG_DIR = REPO / "configs" / "experiments"
+
+
+def run_study_command(
+    tmp_path: Path, out: str, *overrides: str, config_name: str = "policy_study_quick"
+) -> dict:
+    """The study's Hydra app in a subprocess, its run in ``tmp_path / out`` and its cache in
+    ``tmp_path / "cache"``; the results document."""
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
+    command = [
+        sys.executable, "-m", "lerobot_ff.experiments.policy_study",
+        "--config-dir", str(CONFIG_DIR), "--config-name", config_name,
+        f"hydra.run.dir={tmp_path / out}", f"cache_dir={tmp_path / 'cache'}", "progress=false", *overrides,
+    ]  # fmt: skip
+    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return json.loads((tmp_path / out / "results.json").read_text())
 
-    def run(out: str) -> dict:
-        command = [
-            sys.executable, "-m", "lerobot_ff.experiments.policy_study",
-            "--config-dir", str(REPO / "configs" / "experiments"), "--config-name", "policy_study_quick",
-            f"hydra.run.dir={tmp_path / out}", f"cache_dir={tmp_path / 'cache'}", "progress=false",
-        ]  # fmt: skip
-        done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600, cwd=tmp_path)
-        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-        return json.loads((tmp_path / out / "results.json").read_text())
 
-    first = run("first")
+@pytest.fixture(scope="module")
+def quick_study(tmp_path_factory) -> tuple[Path, dict]:
+    """The quick preset run once from an empty cache (its datasets and tiny checkpoints under
+    ``<folder>/cache``, shared by the tests of this module): (folder, results document)."""
+    folder = tmp_path_factory.mktemp("policy_study_quick")
+    return folder, run_study_command(folder, "first")
+
+
+@pytest.mark.slow
+def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(quick_study):
+    """Recording, conversion, three lerobot-train runs, rollouts of every row, the report; then a
+    re-run that takes the datasets and checkpoints from the cache."""
+    tmp_path, first = quick_study
+    for summary in first["summary"]:  # one cause per trial (the tiny policies fail within 2 s)
+        assert sum(summary["failures"]["causes"].values()) == summary["episodes"], summary
     assert [s["controller"] for s in first["summary"]] == list(ROWS)
     assert all(s["episodes"] == 2 for s in first["summary"])
     assert first["run"]["policies_trained"] == ["position", "finite_difference", "spline"]
@@ -300,6 +292,82 @@ def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(tmp
     ]
     assert norm_maps and all(norm_map.get("ENV") == "MEAN_STD" for norm_map in norm_maps), norm_maps
 
-    second = run("second")
+    second = run_study_command(tmp_path, "second")
     assert second["run"]["datasets_from_cache"] and second["run"]["policies_trained"] == []
     assert [e["seed"] for e in second["episodes"]] == [e["seed"] for e in first["episodes"]]
+
+
+PROBE_SUITE_TRIALS = 3  # per row: the suite checks the probe's pipeline, in about 30 s
+
+
+@pytest.mark.slow
+def test_the_probe_runs_on_the_quick_presets_cached_checkpoints_with_one_cause_per_trial(quick_study):
+    """The probe's rollouts (``+probe=rollouts``: held-out seeds from 200, cached checkpoints only)
+    on the quick preset's datasets and tiny checkpoints: nothing recorded or trained, and every
+    row's causes add up to its trials."""
+    from lerobot_ff.sim.placement import CAUSES
+
+    tmp_path, _ = quick_study
+    probe = run_study_command(tmp_path, "probe", "+probe=rollouts", f"trials={PROBE_SUITE_TRIALS}")
+    assert probe["run"]["datasets_from_cache"] and probe["run"]["policies_trained"] == []
+    assert probe["experiment"] == "policy_study_probe"
+    assert sorted({e["seed"] for e in probe["episodes"]}) == list(range(200, 200 + PROBE_SUITE_TRIALS))
+    assert [s["controller"] for s in probe["summary"]] == list(ROWS)
+    for summary in probe["summary"]:
+        causes = summary["failures"]["causes"]
+        assert list(causes) == list(CAUSES)
+        assert sum(causes.values()) == summary["episodes"] == PROBE_SUITE_TRIALS, summary
+        assert causes["success"] == summary["successes"]
+    for episode in probe["episodes"]:
+        attempted = episode["placement_offset_m"] is not None
+        assert attempted == (episode["placement_time_s"] is not None)
+        if episode["cause"] in ("placed_off_axis", "jammed"):
+            assert attempted and episode["placement_within_capture"] == (episode["cause"] == "jammed")
+        if episode["cause"] in ("never_grasped", "dropped_in_transfer", "timeout"):
+            assert not attempted
+        assert episode["cube_lifted"] or episode["cause"] in ("never_grasped", "force_stop")
+    table = (tmp_path / "probe" / "table_ii.md").read_text()
+    assert "| row | trials | success | force stop | never grasped |" in table
+
+
+def compose_study(config_name: str, *overrides: str) -> PolicyStudyConfig:
+    """A preset of configs/experiments as the Hydra app builds it (output_dir set, not Hydra's)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from lerobot_ff.experiments import policy_study
+
+    policy_study.register_configs()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose(config_name, overrides=["output_dir=unused", *overrides])
+    return PolicyStudyConfig(**OmegaConf.to_container(cfg, resolve=True))
+
+
+def test_the_probe_preset_is_the_committed_study_on_20_held_out_seeds_per_row():
+    probe, study = compose_study("policy_study_probe"), compose_study("policy_study")
+    assert probe.demo_settings() == study.demo_settings()  # the study's cached datasets and checkpoints
+    assert all(
+        probe.train_settings(d) == study.train_settings(d)
+        for d in ("position", "finite_difference", "spline")
+    )
+    assert (probe.trials, probe.rows, probe.timeout_s, probe.build_missing) == (20, study.rows, 20.0, False)
+    seeds = set(range(probe.first_seed, probe.first_seed + probe.trials))
+    assert not seeds & set(range(study.demo_first_seed, study.demo_first_seed + study.demo_candidates))
+    assert not seeds & set(range(study.first_seed, study.first_seed + study.trials))  # not the study's trials
+    quick = compose_study("policy_study_quick", "+probe=rollouts")  # what the suite runs
+    assert (quick.steps, quick.first_seed, quick.build_missing) == (5, probe.first_seed, False)
+
+
+def test_without_its_cache_the_probe_stops_before_recording_anything(tmp_path):
+    from lerobot_ff.experiments.policy_study import run_study
+
+    config = PolicyStudyConfig(
+        build_missing=False,
+        cache_dir=str(tmp_path / "cache"),
+        output_dir=str(tmp_path / "out"),
+        progress=False,
+    )
+    with pytest.raises(FileNotFoundError, match="build_missing=false"):
+        run_study(config)
+    assert not (tmp_path / "cache").exists()
+    assert "build_missing" not in config.settings()  # the results do not depend on it
