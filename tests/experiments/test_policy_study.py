@@ -1,5 +1,6 @@
 """The policy study (the lerobot_ff.experiments.policy_study package): its statistics, metrics, caching,
-training command and report on synthetic records, and (slow) the quick preset end to end."""
+training command and report on synthetic records, the probe preset's settings, and (slow) the
+quick preset end to end and the probe's rollouts on its checkpoints."""
 
 from __future__ import annotations
 
@@ -12,11 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lerobot_ff.experiments.policy_study.app import register_configs, run_study
 from lerobot_ff.experiments.policy_study.config import ROWS, PolicyStudyConfig, cached, mark_done, stage_key
 from lerobot_ff.experiments.policy_study.rollout import velocity_jumps
 from lerobot_ff.experiments.policy_study.table import PAPER_TABLE_II, summarise_study, table_ii
 from lerobot_ff.experiments.policy_study.training import train_command
 from lerobot_ff.experiments.results import results_document, write_results
+from lerobot_ff.sim.placement import CAUSES
 from tests.helpers.study import study_records
 
 REPO = Path(__file__).resolve().parents[2]
@@ -312,10 +315,16 @@ def test_the_probe_runs_on_the_quick_presets_cached_checkpoints_with_one_cause_p
     """The probe's rollouts (``+probe=rollouts``: held-out seeds from 200, cached checkpoints only)
     on the quick preset's datasets and tiny checkpoints: nothing recorded or trained, and every
     row's causes add up to its trials."""
-    from lerobot_ff.sim.placement import CAUSES
-
     tmp_path, _ = quick_study
-    probe = run_study_command(tmp_path, "probe", "+probe=rollouts", f"trials={PROBE_SUITE_TRIALS}")
+    config = compose_study(
+        "policy_study_quick",
+        "+probe=rollouts",
+        f"trials={PROBE_SUITE_TRIALS}",
+        f"cache_dir={tmp_path / 'cache'}",
+        "progress=false",
+        output_dir=str(tmp_path / "probe"),
+    )
+    probe, _ = run_study(config)  # in this process: the suite pays no second start of LeRobot
     assert probe["run"]["datasets_from_cache"] and probe["run"]["policies_trained"] == []
     assert probe["experiment"] == "policy_study_probe"
     assert sorted({e["seed"] for e in probe["episodes"]}) == list(range(200, 200 + PROBE_SUITE_TRIALS))
@@ -337,16 +346,14 @@ def test_the_probe_runs_on_the_quick_presets_cached_checkpoints_with_one_cause_p
     assert "| row | trials | success | force stop | never grasped |" in table
 
 
-def compose_study(config_name: str, *overrides: str) -> PolicyStudyConfig:
-    """A preset of configs/experiments as the Hydra app builds it (output_dir set, not Hydra's)."""
+def compose_study(config_name: str, *overrides: str, output_dir: str = "unused") -> PolicyStudyConfig:
+    """A preset of configs/experiments as the Hydra app builds it, ``output_dir`` instead of Hydra's."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from lerobot_ff.experiments.policy_study.app import register_configs
-
     register_configs()
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-        cfg = compose(config_name, overrides=["output_dir=unused", *overrides])
+        cfg = compose(config_name, overrides=[f"output_dir={output_dir}", *overrides])
     return PolicyStudyConfig(**OmegaConf.to_container(cfg, resolve=True))
 
 
@@ -366,8 +373,6 @@ def test_the_probe_preset_is_the_committed_study_on_20_held_out_seeds_per_row():
 
 
 def test_without_its_cache_the_probe_stops_before_recording_anything(tmp_path):
-    from lerobot_ff.experiments.policy_study import run_study
-
     config = PolicyStudyConfig(
         build_missing=False,
         cache_dir=str(tmp_path / "cache"),
