@@ -72,6 +72,7 @@ class PolicyStudyConfig:
     first_seed: int = 0  # rollout scene seeds first_seed .. first_seed + trials - 1
     timeout_s: float = 20.0
     workers: int = 2  # processes for the recordings and the rollouts
+    build_missing: bool = True  # record and train what the cache lacks (the probe preset: refuse to)
     # where
     cache_dir: str = "outputs/policy_study/cache"
     output_dir: str = "outputs/policy_study/run"
@@ -86,6 +87,12 @@ class PolicyStudyConfig:
         for name in ("demonstrations", "trials", "steps", "batch_size", "workers", "torch_threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        demo_seeds = range(self.demo_first_seed, self.demo_first_seed + self.demo_candidates)
+        if set(demo_seeds) & set(range(self.first_seed, self.first_seed + self.trials)):
+            raise ValueError(
+                f"rollout seeds {self.first_seed}..{self.first_seed + self.trials - 1} overlap the "
+                f"demonstrations' candidate seeds {demo_seeds.start}..{demo_seeds.stop - 1}: keep them held out"
+            )
         if round(self.rate_hz) != self.rate_hz:
             raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
@@ -125,7 +132,7 @@ class PolicyStudyConfig:
     def settings(self) -> dict:
         """What defines the results: everything but where they go, the parallelism and the bars."""
         settings = asdict(self)
-        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads"):
+        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads", "build_missing"):
             settings.pop(key)
         return settings
 
@@ -142,6 +149,15 @@ def cached(folder: Path, settings: dict) -> bool:
 
 def mark_done(folder: Path, settings: dict) -> None:
     (folder / CACHE_MARK).write_text(json.dumps(settings, indent=1, sort_keys=True))
+
+
+def refuse_to_build(config: PolicyStudyConfig, stage: str, folder: Path) -> None:
+    """Raise unless ``config.build_missing``: the stage's cache ``folder`` lacks what it needs."""
+    if not config.build_missing:
+        raise FileNotFoundError(
+            f"no cached {stage} with these settings in {folder} (build_missing=false: the probe runs on "
+            "cached checkpoints only); build them with the same settings and build_missing=true"
+        )
 
 
 def repo_id(dataset: str) -> str:

@@ -16,6 +16,7 @@ from lerobot_ff.experiments.policy_study.config import (
     PolicyStudyConfig,
     cached,
     mark_done,
+    refuse_to_build,
     repo_id,
     stage_key,
 )
@@ -33,6 +34,7 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
     roots = {name: folder / name for name in DATASETS}
     if cached(folder, settings):
         return roots, True
+    refuse_to_build(config, "demonstrations", folder)
     if folder.exists():
         shutil.rmtree(folder)
     folder.mkdir(parents=True)

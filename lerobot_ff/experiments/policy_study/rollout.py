@@ -30,10 +30,11 @@ from lerobot_ff.experiments.episode import (
     send_and_check,
     tracking_rms_m,
 )
+from lerobot_ff.experiments.failures import trial_fields
 from lerobot_ff.experiments.policy_study.config import EXPERIMENT, ROWS, PolicyStudyConfig
 from lerobot_ff.robots.ur_ff import UrFf
+from lerobot_ff.sim.placement import LIFT_M  # m: the cube counts as lifted this far above its rest
 
-LIFT_M = 0.02  # m: the cube counts as lifted this far above its resting height
 CUBE_Z = ENVIRONMENT_STATE_KEYS[2]  # the observation entry of the cube centre's height (m)
 
 
@@ -145,8 +146,8 @@ def study_robot(job: RolloutJob, seed: int) -> UrFf:
 @dataclass
 class Trial:
     """What one rollout measured: frames sent, the transfer phase's intervals (s since the start),
-    why the control loop stopped (if it did), and the task monitor's state, times and telemetry at
-    the end."""
+    why the control loop stopped (if it did), and the task monitor's state, times, telemetry and
+    placement probe (``MujocoDriver.trial_outcome``) at the end."""
 
     frames: int
     transfer: list[tuple[float, float]]
@@ -155,6 +156,7 @@ class Trial:
     task: dict
     sim_time_s: float
     telemetry: dict[str, np.ndarray]
+    outcome: dict
 
 
 def run_trial(robot: UrFf, policy: StudyPolicy, job: RolloutJob) -> Trial:
@@ -177,7 +179,8 @@ def run_trial(robot: UrFf, policy: StudyPolicy, job: RolloutJob) -> Trial:
             break
     wall = time.perf_counter() - wall
     task, sim_time, telemetry = episode_end(robot, t0)
-    return Trial(frames, transfer, error, wall, task, sim_time, telemetry)
+    outcome = robot.driver.trial_outcome(force_stopped=error is not None)
+    return Trial(frames, transfer, error, wall, task, sim_time, telemetry, outcome)
 
 
 def trial_record(job: RolloutJob, seed: int, trial: Trial, period: int) -> dict:
@@ -207,6 +210,7 @@ def trial_record(job: RolloutJob, seed: int, trial: Trial, period: int) -> dict:
         "sim_time_s": float(trial.sim_time_s),
         "wall_time_s": float(trial.wall_time_s),
         "error": trial.error,
+        **trial_fields(trial.outcome),
     }
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_ff.experiments.episode import label
+from lerobot_ff.experiments.failures import failures_table, summarise_failures
 from lerobot_ff.experiments.policy_study.config import EXPERIMENT
 
 TABLE_FILE = "table_ii.md"
@@ -70,11 +71,15 @@ def table_ii(summaries: list[dict]) -> str:
         f"\nN: successful trials (completion times are theirs). Paper: π0.5 on the real cell; its spline "
         f"policy reached {PAPER_SPLINE_SUCCESS_BY_20_S:.1%} success by 20 s."
     )
+    failures = failures_table(summaries)
+    if failures is not None:
+        lines.append(f"\n{failures}")
     return "\n".join(lines)
 
 
 def summarise_study(records: list[dict]) -> list[dict]:
-    """:func:`~lerobot_ff.experiments.stats.summarise` plus the mean seam jump per row (m/s)."""
+    """:func:`~lerobot_ff.experiments.stats.summarise` plus the mean seam jump per row (m/s) and
+    its failure causes and placements (``failures``: :func:`~lerobot_ff.experiments.failures.summarise_failures`)."""
     from lerobot_ff.experiments.stats import group_key, summarise
 
     summaries = summarise(records)
@@ -83,6 +88,7 @@ def summarise_study(records: list[dict]) -> list[dict]:
         jumps = [r["seam_velocity_jump_mean_mps"] for r in records if group_key(r) == key]
         jumps = [j for j in jumps if j is not None]
         summary["seam_jump_mean_mps"] = float(np.mean(jumps)) if jumps else None
+        summary["failures"] = summarise_failures([r for r in records if group_key(r) == key])
     return summaries
 
 
@@ -92,7 +98,7 @@ def is_study(document: dict) -> bool:
 
 def write_report(document: dict, output_dir: Path, plots: bool = True) -> dict[str, Path]:
     """``table_ii.md`` and (``plots``) the plots (cumulative success, completion times, seam
-    jumps) of a study's results document into ``output_dir``; the files by name."""
+    jumps, success by placement) of a study's results document into ``output_dir``; the files by name."""
     from lerobot_ff.experiments.plots import plot_all
 
     output_dir = Path(output_dir)

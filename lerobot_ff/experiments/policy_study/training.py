@@ -18,6 +18,7 @@ from lerobot_ff.experiments.policy_study.config import (
     cached,
     flat_options,
     mark_done,
+    refuse_to_build,
     repo_id,
     stage_key,
 )
@@ -82,6 +83,7 @@ def trainings(
         folder = Path(config.cache_dir) / "train" / f"{dataset}_{stage_key(settings)}"
         models[dataset] = folder / "run" / "checkpoints" / "last" / "pretrained_model"
         if not cached(folder, settings):
+            refuse_to_build(config, f"{dataset} policy", folder)
             pending.append((dataset, folder, settings))
     trained = [dataset for dataset, _, _ in pending]
     bar = tqdm(
