@@ -250,7 +250,7 @@ class ControlLoop:
             target = controller.integrate(dt)
         servo = self.command_interface == "servol"
         base = controller.pose if servo else x
-        twist = safety.limit(target, self._previous, base[:3], dt, rest)
+        twist = safety.limit(target, self._previous, base[:3], dt, rest, None if servo else xd[:3])
         pose_command = controller.commit(twist, dt, None if servo else x)
         self._previous[...] = twist
 

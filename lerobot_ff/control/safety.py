@@ -35,6 +35,7 @@ class Limit(enum.IntFlag):
 
 RETURN_TIME_S = 0.02  # s: a TCP beyond a wall is commanded back at (its excess / this) m/s ...
 RETURN_SPEED_MPS = 0.005  # m/s: ... but never faster (a robot pushed far out comes back slowly)
+OVERSHOOT_TIME_S = 0.01  # s: SafetyLimits.overshoot_time_s' default (see benchmarks/README.md, fuzz)
 
 
 class SafetyStop(RuntimeError):
@@ -54,6 +55,11 @@ class SafetyLimits:
         force_threshold_n, torque_threshold_nm: measured |F|, |tau| (bias-compensated, not low-passed)
             above which the robot is stopped; a single control tick above is enough.
         stale_timeout_s: without a reference update for this long, the robot is brought to rest.
+        overshoot_time_s: the arm's own run-on: it may still move this long at its measured TCP
+            velocity after the commands would have stopped it (its servos' following error), so the
+            room to each wall is counted from ``x + overshoot_time_s * xd``, and beyond a wall from
+            there or from ``x`` the command returns. 0 counts from ``x`` alone (an arm that follows
+            the commands exactly).
         reference_error_m, reference_error_rad: SERL-style clipping of the pose error ``x_d - x``.
             Off by default: it caps ``K e`` and therefore the force that pulls the robot along a
             fast reference, re-creating exactly the lag that feedforward removes.
@@ -70,6 +76,7 @@ class SafetyLimits:
     force_threshold_n: float | None = 120.0
     torque_threshold_nm: float | None = 20.0
     stale_timeout_s: float | None = 0.5
+    overshoot_time_s: float = OVERSHOOT_TIME_S
     reference_error_m: float | None = None
     reference_error_rad: float | None = None
 
@@ -91,6 +98,8 @@ class SafetyLimits:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite positive number, got {value}")
+        if not (math.isfinite(self.overshoot_time_s) and self.overshoot_time_s >= 0):
+            raise ValueError(f"overshoot_time_s must be a finite number >= 0 s, got {self.overshoot_time_s}")
         for name in (
             "force_threshold_n",
             "torque_threshold_nm",
@@ -204,6 +213,7 @@ class SafetyLayer:
         position: np.ndarray,
         dt: float,
         rest: bool,
+        velocity: np.ndarray | None = None,
     ) -> np.ndarray:
         """The twist (6,) to send: ``target`` (m/s, rad/s) after all limits.
 
@@ -213,6 +223,8 @@ class SafetyLayer:
             position: (3,) position the command moves from (measured TCP, or the servoL target), m.
             dt: control period, s.
             rest: command zero (non-finite input, stale reference, force stop) instead of ``target``.
+            velocity: (3,) measured TCP velocity (m/s), whose run-on (``overshoot_time_s``) the
+                walls allow for; None (servoL: ``position`` is the target itself) for none.
 
         Returns the layer's output buffer (overwritten by the next call).
         """
@@ -228,11 +240,16 @@ class SafetyLayer:
         self._cap_speed(v, 0, self._linear_cap)
         self._cap_speed(v, 3, self._angular_cap)
         p = position.tolist()
+        ahead = p
+        lead = self.limits.overshoot_time_s
+        if velocity is not None and lead > 0.0:
+            u = velocity.tolist()
+            ahead = [p[0] + lead * u[0], p[1] + lead * u[1], p[2] + lead * u[2]]
         box = None
-        if math.isfinite(p[0] + p[1] + p[2]):
+        if math.isfinite(p[0] + p[1] + p[2] + ahead[0] + ahead[1] + ahead[2]):
             fastest = max(abs(v[0]), abs(v[1]), abs(v[2]), abs(prev[0]), abs(prev[1]), abs(prev[2]))
-            if fastest > self._free_speed(p, prev):
-                box = self._velocity_box(p, prev, returning=not rest)
+            if fastest > self._free_speed(p, ahead, prev):
+                box = self._velocity_box(p, ahead, prev, returning=not rest)
                 self._clip_to_box(v, box)
         self._limit_change(v, prev, 0, self._linear_change, box)
         self._limit_change(v, prev, 3, self._angular_change, None)
@@ -346,15 +363,16 @@ class SafetyLayer:
         n = math.floor((math.sqrt(1.0 + 8.0 * ticks / step) - 1.0) / 2.0)  # ticks of braking after this one
         return 0.5 * n * step + ticks / (n + 1)
 
-    def _free_speed(self, p: list[float], prev: list[float]) -> float:
-        """A speed (m/s) below which no wall matters at position p (m): if the command and the previous
-        command are slower on every axis, the velocity box contains both and can be skipped (most ticks).
+    def _free_speed(self, p: list[float], ahead: list[float], prev: list[float]) -> float:
+        """A speed (m/s) below which no wall matters at position p and its run-on ``ahead`` (m): if the
+        command and the previous command are slower on every axis, the velocity box contains both and
+        can be skipped (most ticks).
 
         ``sqrt(2 d R) - d / 2`` (R the nearest wall's room per tick, d the braking step) never exceeds
         :meth:`_braking_speed`: the braking distance is at most ``dt (v^2 / 2d + v / 2 + d / 8)``.
         """
-        (x, y, z), low, high = p, self._low, self._high
-        room = min(x - low[0], high[0] - x, y - low[1], high[1] - y, z - low[2], high[2] - z)
+        low, high = self._low, self._high
+        room = min(min(q[i] - low[i], high[i] - q[i]) for q in (p, ahead) for i in range(3))
         room -= 0.5 * self._dt * max(abs(prev[0]), abs(prev[1]), abs(prev[2]))
         if room <= 0.0:
             return -1.0  # on or beyond a wall: the box may ask for a return even at rest speeds
@@ -362,33 +380,39 @@ class SafetyLayer:
         return math.sqrt(2.0 * step * room / self._dt) - 0.5 * step
 
     def _velocity_box(
-        self, p: list[float], prev: list[float], returning: bool = True
+        self, p: list[float], ahead: list[float], prev: list[float], returning: bool = True
     ) -> list[tuple[float, float]]:
-        """Per-axis (low, high) bounds (m/s) on the linear command at position p (m): the braking speed
-        towards each wall. The room is counted from ``p + prev dt / 2``: a robot that follows speedL
-        moves with the mean of the last and this command, half a tick of ``prev`` beyond ``p``.
-        With the robot beyond a wall the bound towards it is a return: motion back in at no less than
-        min(excess / :data:`RETURN_TIME_S`, :data:`RETURN_SPEED_MPS`), so a robot that drifts out
-        (its own path error, a push) is brought back rather than left there; without ``returning``
-        (rest) the bound is 0, only motion back in."""
+        """Per-axis (low, high) bounds (m/s) on the linear command at position p (m) whose run-on
+        takes the arm to ``ahead`` (m): the braking speed towards each wall. The room is counted from
+        ``ahead + prev dt / 2``: a robot that follows speedL moves with the mean of the last and this
+        command, half a tick of ``prev`` beyond where it is. With ``p`` or ``ahead`` beyond a wall the
+        bound towards it is a return: motion back in at no less than min(excess /
+        :data:`RETURN_TIME_S`, :data:`RETURN_SPEED_MPS`) (the larger excess of the two), so the
+        return starts before the arm's run-on carries it out, and a robot that drifts out (its own
+        path error, a push) is brought back rather than left there; without ``returning`` (rest)
+        the bound is 0, only motion back in."""
         half = 0.5 * self._dt
         box = []
         for axis in range(3):
-            x, ahead = p[axis], p[axis] + half * prev[axis]
+            x, run_on = p[axis], ahead[axis]
+            moved = run_on + half * prev[axis]
             low, high = self._low[axis], self._high[axis]
             box.append(
                 (
-                    -self._wall_speed(ahead - low, x - low, returning),
-                    self._wall_speed(high - ahead, high - x, returning),
+                    -self._wall_speed(moved - low, min(x, run_on) - low, returning),
+                    self._wall_speed(high - moved, high - max(x, run_on), returning),
                 )
             )
         return box
 
     def _wall_speed(self, room: float, margin: float, returning: bool) -> float:
         """m/s: the bound on the speed towards a wall ``room`` m ahead of where the robot moves this
-        tick; ``margin``: how far inside the wall the robot is now (m, negative beyond it)."""
-        if margin >= 0.0 or not returning:
+        tick; ``margin``: how far inside the wall the robot and its run-on are now (m, negative
+        beyond it)."""
+        if margin >= 0.0:
             return self._braking_speed(room)
+        if not returning:
+            return 0.0
         return -min(-margin / RETURN_TIME_S, RETURN_SPEED_MPS)
 
 
@@ -404,6 +428,7 @@ AUDIT_CHECKS = (
     "angular_acceleration",
     "workspace",
     "reference_workspace",
+    "outward_beyond_wall",
     "rest_speedup",
     "gripper",
 )
@@ -414,6 +439,7 @@ AUDIT_PEAKS = (
     "angular_acceleration_radps2",
     "tcp_outside_box_m",
     "reference_outside_box_m",
+    "outward_beyond_wall_mps",
 )
 
 
@@ -425,9 +451,10 @@ class LimitAudit:
     / ``angular_speed`` above the speed or step cap, ``linear_acceleration`` /
     ``angular_acceleration`` (change from the previous tick's command above a dt), ``workspace``
     (measured TCP outside the box by more than the tolerance), ``reference_workspace`` (``x_d``
-    likewise), ``rest_speedup`` (a rest tick whose command is faster than the one before),
+    likewise), ``outward_beyond_wall`` (the measured TCP beyond a wall, by any amount, and the
+    linear command still moving it further out on that axis), ``rest_speedup`` (a rest tick whose command is faster than the one before),
     ``gripper`` (``gripper_d`` outside [0, 1]). ``peaks`` holds the largest value of each measure
-    (m/s, rad/s, m/s^2, rad/s^2, m beyond the box) for the report.
+    (m/s, rad/s, m/s^2, rad/s^2, m beyond the box, m/s outward beyond a wall) for the report.
     """
 
     ticks: int = 0
@@ -476,6 +503,11 @@ def audit_telemetry(
             name: np.maximum(np.max(low - rows[key][:, :3], axis=1), np.max(rows[key][:, :3] - high, axis=1))
             for name, key in (("workspace", "x"), ("reference_workspace", "x_d"))
         }
+        position = rows["x"][:, :3]
+        linear = command[:, :3]
+        outward_speed = np.max(
+            np.where(position > high, linear, 0.0) - np.where(position < low, linear, 0.0), axis=1
+        )
         rest = (rows["limit_flags"] & REST_FLAGS) != 0
         breaches = {
             "nonfinite": ~np.isfinite(command).all(axis=1),
@@ -485,6 +517,7 @@ def audit_telemetry(
             "angular_acceleration": ~(changes[1] <= budgets[1] + tolerance),
             "workspace": ~(outside["workspace"] <= box_tolerance_m),
             "reference_workspace": ~(outside["reference_workspace"] <= box_tolerance_m),
+            "outward_beyond_wall": ~(outward_speed <= tolerance),
             "rest_speedup": rest
             & ((speeds[0] > before_speeds[0] + tolerance) | (speeds[1] > before_speeds[1] + tolerance)),
             "gripper": ~((rows["gripper_d"] >= 0.0) & (rows["gripper_d"] <= 1.0)),
@@ -498,6 +531,7 @@ def audit_telemetry(
         ("angular_acceleration_radps2", changes[1] / dt),
         ("tcp_outside_box_m", outside["workspace"]),
         ("reference_outside_box_m", outside["reference_workspace"]),
+        ("outward_beyond_wall_mps", outward_speed),
     )
     for name, values in peaks:
         audit.peaks[name] = max(audit.peaks[name], float(np.nanmax(values)))

@@ -50,7 +50,15 @@ def follow_speedl(position, velocity, command, limits=LIMITS):
     return position + 0.5 * (velocity + new) * DT, new
 
 
-FOLLOWERS = {"exact": follow_exactly, "speedL": follow_speedl}
+def follow_lagging(position, velocity, command, limits=LIMITS):
+    """An arm whose velocity follows the command as a first-order lag of ``overshoot_time_s``: it runs
+    on by that time its velocity after the command stops (the compliant arm's overshoot)."""
+    new = velocity + (command[:3] - velocity) * (DT / limits.overshoot_time_s)
+    return position + 0.5 * (velocity + new) * DT, new
+
+
+FOLLOWERS = {"exact": follow_exactly, "speedL": follow_speedl, "lagging": follow_lagging}
+RUNS_ON = {"lagging"}  # followers whose measured velocity the layer is given (speedL: the TCP's)
 BOX_TOLERANCE_M = 1e-5
 """A robot that follows exactly can pass a wall by a few um (measured 2.7 um in 3,000 seeded runs):
 the braking curves are exact for speedL's ramp, and following exactly differs by half a tick's
@@ -66,6 +74,18 @@ def check_command(safety, target, previous, command, limits=LIMITS, dt=DT, rest=
     assert norm(command[3:] - previous[3:]) <= limits.max_angular_accel_radps2 * dt + EPS
     if not rest and not np.all(np.isfinite(target)):
         assert safety.flags & Limit.NONFINITE
+
+
+def check_not_outward(position, command, limits=LIMITS):
+    """Beyond a wall the linear command never moves the robot further out on that axis."""
+    beyond_high, beyond_low = (
+        position > np.array(limits.workspace_max_m),
+        position < np.array(limits.workspace_min_m),
+    )
+    assert np.all(command[:3][beyond_high] <= EPS) and np.all(command[:3][beyond_low] >= -EPS), (
+        position,
+        command,
+    )
 
 
 def check_in_box(position, limits=LIMITS, tolerance=BOX_TOLERANCE_M):
@@ -104,14 +124,18 @@ commands = st.one_of(twists, turning, turning, turning)
 def test_commands_never_exceed_limits(start, approach, approach_ticks, targets, follower):
     """Arbitrary (NaN, inf, huge) and turning controller outputs, and rest, near walls and corners: on every
     tick, flagged or not, the command is finite and within the speed, step and acceleration limits,
-    and a robot that follows it (exactly, or as speedL at the acceleration limit) never leaves the box."""
+    and a robot that follows it (exactly, as speedL at the acceleration limit, or lagging behind it by
+    up to ``overshoot_time_s`` with its velocity given to the layer) never leaves the box, nor is
+    commanded further out beyond a wall."""
     safety, follow = SafetyLayer(LIMITS), FOLLOWERS[follower]
     previous, position, velocity = np.zeros(6), start, np.zeros(3)
     approach_target = np.concatenate([approach * 2.0, np.zeros(3)])
     for target, rest in [(approach_target, False)] * approach_ticks + targets:
         safety.begin()
-        command = safety.limit(target, previous, position, DT, rest=rest).copy()
+        measured = velocity if follower in RUNS_ON else None
+        command = safety.limit(target, previous, position, DT, rest=rest, velocity=measured).copy()
         check_command(safety, target, previous, command, rest=rest)
+        check_not_outward(position, command)
         position, velocity = follow(position, velocity, command)
         check_in_box(position)
         previous = command
@@ -170,7 +194,7 @@ def test_skipping_the_workspace_pass_changes_nothing(ticks):
     the braking speed of the nearest wall; using it on every tick gives the same commands and flags,
     bit for bit."""
     skipping, always = SafetyLayer(LIMITS), SafetyLayer(LIMITS)
-    always._free_speed = lambda p, prev: -1.0  # every speed exceeds -1: never skip
+    always._free_speed = lambda p, ahead, prev: -1.0  # every speed exceeds -1: never skip
     previous = np.zeros(6)
     for target, position in ticks:
         outputs = []
@@ -341,7 +365,16 @@ def test_audit_finds_each_kind_of_breach_once():
         "linear_speed": (rows_of([[cap + a / 2, 0, 0, 0, 0, 0]]), [cap, 0, 0, 0, 0, 0]),
         "linear_acceleration": (rows_of([ramp[0], ramp[2]]), None),
         "angular_acceleration": (rows_of([[0, 0, 0, 0, 0, 0.5]]), None),
-        "workspace": (rows_of(ramp[:2], x=[[0.0, 0.0, 0.4, 0, 3.1, 0], [0.5006, 0.0, 0.4, 0, 3.1, 0]]), None),
+        # beyond -x by 0.6 mm, moving back in (+x)
+        "workspace": (
+            rows_of(ramp[:2], x=[[0.0, 0.0, 0.4, 0, 3.1, 0], [-0.5006, 0.0, 0.4, 0, 3.1, 0]]),
+            None,
+        ),
+        # beyond +x by 0.1 mm (within the tolerance) and moving further out
+        "outward_beyond_wall": (
+            rows_of(ramp[:2], x=[[0.0, 0.0, 0.4, 0, 3.1, 0], [0.5001, 0.0, 0.4, 0, 3.1, 0]]),
+            None,
+        ),
         "reference_workspace": (rows_of(ramp[:1], x_d=[[0.0, 0.0, -0.001, 0, 3.1, 0]]), None),
         "rest_speedup": (rows_of(ramp[:2], flags=[0, int(Limit.STALE)]), None),
         "gripper": (rows_of(ramp[:1], gripper=[1.01]), None),

@@ -3,16 +3,19 @@ lock-step MuJoCo robot: NaN, +-inf, huge values, wrong types, missing / extra / 
 targets outside the box, all-zero poses, pauses and turns at a wall. Every action is accepted exactly when it is
 valid, every control tick keeps every documented limit on the commands (from the telemetry), and
 after whatever came before the robot still reaches a valid target. The fuzz box lies inside what the
-arm can follow (``ur_ff``'s reach check passes for it), and the measured TCP stays in it (within 0.5 mm)
-on every tick. ``lerobot-ff bench fuzz`` runs the same events at volume (100,000 actions per mode)."""
+arm can follow (``ur_ff``'s reach check passes for it), and the measured TCP stays in it (within
+``fuzz.BOX_TOLERANCE_M``) on every tick; so it does in random boxes the reach check passes, from any
+start, at 15-60 fps (the last test). ``lerobot-ff bench fuzz`` runs the same events at volume (several
+boxes, seeds and rates per mode)."""
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 
 from lerobot_ff.benchmarks import fuzz
 from lerobot_ff.contracts import ACTION_KEYS
+from lerobot_ff.robots.ur_ff.reach_check import WorkspaceReachError
 
 pytest.importorskip("mujoco")
 
@@ -70,9 +73,7 @@ def test_fuzzed_actions_keep_every_limit_on_every_tick(robots, mode, sequence, t
     assert fuzz.reach(robot, goal, stream, seconds=2.5) < 5e-3  # it keeps working
     audit = auditor()
     # Every limit on every tick, no tick exempt: the commands', and the measured TCP within the box
-    # (+ 0.5 mm). Before the safety layer brought a TCP that drifted beyond a wall back (it only
-    # stopped its outward motion), the MuJoCo arm's own following error took it 0.575 mm beyond a
-    # wall in spline and stream mode (`lerobot-ff bench fuzz`), so the bound was left out here.
+    # (+ BOX_TOLERANCE_M).
     assert sum(audit.breaches.values()) == 0, (audit.breaches, audit.peaks)
     assert audit.peaks["tcp_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, audit.peaks
     assert audit.peaks["reference_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, audit.peaks
@@ -120,3 +121,61 @@ def test_wall_turn_with_rotation_keeps_every_limit_and_the_measured_tcp_in_the_b
     assert sum(wall_turn_audit.breaches.values()) == 0, (wall_turn_audit.breaches, wall_turn_audit.peaks)
     assert wall_turn_audit.peaks["reference_outside_box_m"] <= fuzz.BOX_TOLERANCE_M
     assert wall_turn_audit.peaks["tcp_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, wall_turn_audit.peaks
+
+
+# Issue 25: the box bound searched for its worst case rather than measured in one box. Boxes around
+# home that the reach check passes (others are rejected at connect), a start pose anywhere in the box
+# (near a wall or corner as often as not), an action rate of 15-60 fps and each reference mode; then
+# the events that drive the arm at walls (wall turns, targets beyond the box, jumps, small steps).
+box_walls = st.tuples(*[st.floats(*fuzz.BOX_SIDE_M)] * 6).map(fuzz.box_around)
+wall_fractions = st.one_of(st.floats(0.0, 1.0), st.floats(0.0, 0.05), st.floats(0.95, 1.0))
+wall_events = st.tuples(
+    st.sampled_from(("wall_turn", "wall_turn", "outside", "jump", "valid")),
+    st.tuples(*[st.floats(-0.5, 1.5)] * 3).map(np.array),  # a fraction of the box per axis
+    tilts,
+    st.floats(0.0, 1.0),
+    st.sampled_from(ACTION_KEYS),
+)
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=14,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(
+    box=box_walls,
+    start=st.tuples(*[wall_fractions] * 3).map(np.array),
+    start_tilt=tilts,
+    action_fps=st.integers(15, 60),
+    mode=st.sampled_from(fuzz.MODES),
+    sequence=st.lists(wall_events, min_size=1, max_size=4),
+)
+def test_in_any_box_the_arm_can_follow_the_measured_tcp_keeps_the_bound(
+    box, start, start_tilt, action_fps, mode, sequence
+):
+    """Every tick from connect on: every command-side limit, no command that moves the TCP further
+    out while it is beyond a wall, and the measured TCP within the box + 0.5 mm."""
+    try:
+        robot = fuzz.make_robot(mode, box, float(action_fps))
+    except WorkspaceReachError:
+        reject()
+    low, high = np.array(box[0]), np.array(box[1])
+    stream = mode == "stream"
+    try:
+        auditor = fuzz.Auditor(robot)
+        home = fuzz.pose_of(robot)
+        start_pose = np.concatenate([low + start * (high - low), fuzz.tilted(home[3:], start_tilt)])
+        fuzz.reach(robot, start_pose, stream, seconds=1.5)
+        for kind, fraction, tilt, gripper, key in sequence:
+            pose = np.concatenate([low + fraction * (high - low), fuzz.tilted(home[3:], tilt)])
+            action = fuzz.make_action(kind, pose, gripper, key, None, box)
+            assert fuzz.step(robot, kind, action, stream)
+        audit = auditor()
+    finally:
+        robot.disconnect()
+    assert audit.ticks > 1.5 * robot.config.control_rate_hz
+    assert audit.total_breaches == 0, (audit.breaches, audit.peaks)
+    assert audit.peaks["tcp_outside_box_m"] <= fuzz.BOX_TOLERANCE_M, audit.peaks
