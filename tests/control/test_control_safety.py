@@ -1,5 +1,6 @@
 """SafetyLayer: whatever the controller asks for, what leaves the layer is within the limits."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -264,6 +265,28 @@ def test_a_robot_that_drifts_out_of_the_box_is_brought_back():
     assert worst <= 0.002 * RETURN_TIME_S + 1e-7, worst
 
 
+def test_the_return_starts_where_the_arms_run_on_crosses_the_wall():
+    """0.2 mm inside +x, commanded out at 10 mm/s while the arm moves out at 30 mm/s (it lags a braking
+    command): its run-on (overshoot_time_s x 30 mm/s = 0.3 mm) crosses the wall, so the command
+    already returns, braking at the acceleration limit. Counted from the TCP alone (no velocity, or
+    overshoot_time_s = 0) the wall is 0.2 mm away and 10 mm/s stands."""
+    position, previous = np.array([0.4998, 0.0, 0.4]), np.array([0.01, 0, 0, 0, 0, 0])
+    velocity = np.array([0.03, 0.0, 0.0])
+    budget = LIMITS.max_linear_accel_mps2 * DT
+    for limits, measured, braked in (
+        (LIMITS, velocity, True),
+        (LIMITS, None, False),
+        (dataclasses.replace(LIMITS, overshoot_time_s=0.0), velocity, False),
+    ):
+        safety = SafetyLayer(limits)
+        safety.begin()
+        command = safety.limit(previous, previous, position, DT, False, measured)
+        if braked:
+            assert command[0] == pytest.approx(previous[0] - budget) and safety.flags & Limit.WORKSPACE
+        else:
+            assert command[0] == previous[0] and not safety.flags
+
+
 def test_rest_decelerates_within_the_acceleration_limit():
     safety = SafetyLayer(LIMITS)
     previous = np.array([0.3, 0, 0, 0, 0, 0.5])
@@ -334,6 +357,8 @@ def test_nonfinite_inputs_are_flagged():
         ({"max_linear_speed_mps": 0.0}, "max_linear_speed_mps"),
         ({"max_step_m": math.nan}, "max_step_m"),
         ({"stale_timeout_s": -1.0}, "stale_timeout_s"),
+        ({"overshoot_time_s": -0.01}, "overshoot_time_s must be a finite number >= 0 s"),
+        ({"overshoot_time_s": math.inf}, "overshoot_time_s"),
     ],
 )
 def test_bad_limits_are_rejected(kwargs, message):

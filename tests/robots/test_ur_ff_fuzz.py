@@ -10,7 +10,7 @@ boxes, seeds and rates per mode)."""
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, reject, settings
+from hypothesis import HealthCheck, example, given, reject, settings
 from hypothesis import strategies as st
 
 from lerobot_ff.benchmarks import fuzz
@@ -126,21 +126,23 @@ def test_wall_turn_with_rotation_keeps_every_limit_and_the_measured_tcp_in_the_b
 # Issue 25: the box bound searched for its worst case rather than measured in one box. Boxes around
 # home that the reach check passes (others are rejected at connect), a start pose anywhere in the box
 # (near a wall or corner as often as not), an action rate of 15-60 fps and each reference mode; then
-# the events that drive the arm at walls (wall turns, targets beyond the box, jumps, small steps).
+# the events that drive the arm at walls: wall turns, and targets held for 0.1-0.6 s anywhere within
+# half a box beyond it (clipped onto a wall or corner, reached at an angle).
 box_walls = st.tuples(*[st.floats(*fuzz.BOX_SIDE_M)] * 6).map(fuzz.box_around)
 wall_fractions = st.one_of(st.floats(0.0, 1.0), st.floats(0.0, 0.05), st.floats(0.95, 1.0))
 wall_events = st.tuples(
-    st.sampled_from(("wall_turn", "wall_turn", "outside", "jump", "valid")),
+    st.sampled_from(("wall_turn", "hold")),
     st.tuples(*[st.floats(-0.5, 1.5)] * 3).map(np.array),  # a fraction of the box per axis
     tilts,
     st.floats(0.0, 1.0),
     st.sampled_from(ACTION_KEYS),
+    st.floats(0.1, 0.6),  # s a "hold" target is sent for
 )
 
 
 @pytest.mark.slow
 @settings(
-    max_examples=14,
+    max_examples=30,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
@@ -151,7 +153,20 @@ wall_events = st.tuples(
     start_tilt=tilts,
     action_fps=st.integers(15, 60),
     mode=st.sampled_from(fuzz.MODES),
-    sequence=st.lists(wall_events, min_size=1, max_size=4),
+    sequence=st.lists(wall_events, min_size=1, max_size=5),
+)
+# Found by this test before the walls allowed for the arm's run-on (overshoot_time_s = 0): after a
+# hold at the far corner and a wall turn, a tick 0.1 mm beyond a wall commanding 0.46 mm/s further out.
+@example(
+    box=((-0.258, 0.367, 0.275), (-0.008, 0.554, 0.4)),
+    start=np.zeros(3),
+    start_tilt=np.zeros(3),
+    action_fps=24,
+    mode="position",
+    sequence=[
+        ("hold", np.ones(3), np.zeros(3), 0.0, "x.pos", 0.5),
+        ("wall_turn", np.zeros(3), np.zeros(3), 0.0, "x.pos", 0.5),
+    ],
 )
 def test_in_any_box_the_arm_can_follow_the_measured_tcp_keeps_the_bound(
     box, start, start_tilt, action_fps, mode, sequence
@@ -169,10 +184,12 @@ def test_in_any_box_the_arm_can_follow_the_measured_tcp_keeps_the_bound(
         home = fuzz.pose_of(robot)
         start_pose = np.concatenate([low + start * (high - low), fuzz.tilted(home[3:], start_tilt)])
         fuzz.reach(robot, start_pose, stream, seconds=1.5)
-        for kind, fraction, tilt, gripper, key in sequence:
+        for kind, fraction, tilt, gripper, key, seconds in sequence:
             pose = np.concatenate([low + fraction * (high - low), fuzz.tilted(home[3:], tilt)])
-            action = fuzz.make_action(kind, pose, gripper, key, None, box)
-            assert fuzz.step(robot, kind, action, stream)
+            if kind == "hold":
+                fuzz.reach(robot, pose, stream, seconds)
+            else:
+                assert fuzz.step(robot, kind, fuzz.make_action(kind, pose, gripper, key, None, box), stream)
         audit = auditor()
     finally:
         robot.disconnect()
