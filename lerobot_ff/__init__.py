@@ -7,7 +7,8 @@ engine ``ff_rtc`` (registered once ``lerobot.rollout`` is imported; see
 :mod:`lerobot_ff.rollout.hook`), makes ``lerobot-train`` checkpoints carry their dataset's
 provenance (:mod:`lerobot_ff.policy_provenance`, installed once ``lerobot.common.train_utils`` is
 imported) and installs the π0.5 preflight (:mod:`lerobot_ff.preflight`, once LeRobot's π0.5 is
-imported). Hardware SDKs and MuJoCo load only when used.
+imported) and its checks of LeRobot's async ``robot_client`` driving ``ur_ff``
+(:mod:`lerobot_ff.async_inference.hook`, once that client is imported). Hardware SDKs and MuJoCo load only when used.
 """
 
 __version__ = "0.1.0"
@@ -15,8 +16,9 @@ __version__ = "0.1.0"
 # Registration by import (the order is irrelevant): processor steps, robot, env, teleoperators,
 # the ff_rtc inference engine (deferred until lerobot.rollout is imported), the checkpoint provenance
 # (deferred until lerobot.common.train_utils is imported) and the pi0.5 preflight (deferred until
-# LeRobot's pi05 is imported).
+# LeRobot's pi05 is imported) and the async robot_client's checks (deferred until it is imported).
 from lerobot_ff import processors  # noqa: E402,F401
+from lerobot_ff.async_inference.hook import install_when_client_loads  # noqa: E402
 from lerobot_ff.envs import cube_in_hole  # noqa: E402,F401
 from lerobot_ff.policy_provenance import install_when_training_loads  # noqa: E402
 from lerobot_ff.preflight import install_when_pi05_loads  # noqa: E402
@@ -27,3 +29,4 @@ from lerobot_ff.teleoperators import ff_scripted, omy_l100  # noqa: E402,F401
 install_when_rollout_loads()
 install_when_training_loads()
 install_when_pi05_loads()
+install_when_client_loads()

@@ -33,6 +33,7 @@ ALLOWED = {
     "compat": set(),
     "rollout": {"compat"},  # --inference.type=ff_rtc
     "preflight": {"compat"},  # the pi0.5 preflight
+    "async_inference": {"compat", "robots"},  # LeRobot's robot_client driving ur_ff
 }
 TRAJECTORY_EXTERNAL = {"numpy", "scipy"}  # trajectory/ is the math alone
 

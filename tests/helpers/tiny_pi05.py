@@ -238,12 +238,15 @@ def make_tiny_pi05_checkpoint(
     out = tmp_path / "tiny_pi05" / "pretrained_model"
     torch.manual_seed(seed)
     with use_hub_cache(hub), shrunk_pi05():
-        policy = PI05Policy(config)
-        policy.save_pretrained(out)
-        preprocessor, postprocessor = make_pi05_pre_post_processors(config, dataset_stats=stats)
-        preprocessor.save_pretrained(out)
-        postprocessor.save_pretrained(out)
+        save_checkpoint(out, PI05Policy(config), *make_pi05_pre_post_processors(config, dataset_stats=stats))
     return out
+
+
+def save_checkpoint(out: Path, policy, preprocessor, postprocessor) -> None:
+    """Write a policy and its processors to ``out`` as a ``pretrained_model`` directory."""
+    policy.save_pretrained(out)
+    preprocessor.save_pretrained(out)
+    postprocessor.save_pretrained(out)
 
 
 def parameter_count(policy) -> int:

@@ -73,7 +73,7 @@ from lerobot_ff.control.process import ControlProcess, DriverClient, LoopClient,
 from lerobot_ff.trajectory.reference import make_reference
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
-from . import dataset_hooks
+from . import dataset_hooks, exit_safety
 from .actions import parse_action
 from .config_ur_ff import UrFfConfig, safety_limits
 from .control_process import EpisodesClient, start_control_process
@@ -186,6 +186,7 @@ class UrFf(Robot):
             raise
         # The stock CLIs never link the teleoperator to the robot: the connected ones meet it here.
         rendezvous.join_robot(self, stream=self.config.reference_mode == "stream")
+        exit_safety.stop_at_exit(self)  # a process that ends without disconnect() disconnects it
         logger.info(
             "%s connected (%s backend, %s mode%s).",
             self,

@@ -1,0 +1,79 @@
+"""A process that ends with a ``ur_ff`` connected disconnects it first (robots/ur_ff/exit_safety.py):
+the exit hook on the fake UR (the robot stopped, the script ended, the open episode saved), and
+real processes that raise with a real-time MuJoCo robot connected, its camera rendered."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lerobot_ff.robots.ur_ff import exit_safety
+from tests.helpers.robots import rtde_robot, wait_for
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_the_exit_hook_stops_a_connected_ur_and_saves_its_open_episode(fake_ur, tmp_path):
+    robot = rtde_robot(fake_ur, tmp_path)
+    robot.connect()
+    t0 = robot.now()
+    robot.start_episode(0, t0)
+    wait_for(lambda: robot.now() > t0 + 0.02)  # s: some control ticks into the episode
+    exit_safety.disconnect_all()
+    assert not robot.is_connected
+    names = fake_ur.names()
+    assert "speedStop" in names and "stopScript" in names
+    assert names.index("stopScript") > names.index("speedStop")
+    with np.load(tmp_path / "meta" / "ff_telemetry" / "episode_000000.npz") as log:
+        assert len(log["t"]) > 0
+
+
+def test_a_disconnected_robot_is_left_alone(fake_ur, tmp_path):
+    robot = rtde_robot(fake_ur, tmp_path)
+    robot.connect()
+    robot.disconnect()
+    calls = len(fake_ur.names())
+    exit_safety.disconnect_all()
+    assert len(fake_ur.names()) == calls
+
+
+SCRIPT = """
+import sys
+from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
+
+robot = UrFf(UrFfConfig(backend="mujoco", sim_realtime=True, sim_seed=0,
+                        sim_cameras={"front": (64, 48)}, telemetry_dir=sys.argv[1]))
+robot.connect()
+robot.get_observation()  # the camera rendered on its renderer's thread
+robot.start_episode(0)
+robot.get_observation()
+if sys.argv[2] == "raise":
+    raise RuntimeError("the caller failed")
+if sys.argv[2] == "interrupt":
+    raise KeyboardInterrupt
+"""
+
+
+@pytest.mark.parametrize(("ending", "status"), [("raise", 1), ("interrupt", -signal.SIGINT), ("return", 0)])
+def test_a_process_ending_without_disconnect_stops_the_robot_and_exits_cleanly(tmp_path, ending, status):
+    env = {**os.environ, "PYTHONPATH": str(REPO), "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(SCRIPT), str(tmp_path), ending],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=300,
+    )
+    # Not -11 (SIGSEGV) nor a hang; on Ctrl-C Python re-raises SIGINT.
+    assert proc.returncode == status, proc.stdout[-3000:]
+    assert "ending without disconnect(): disconnecting it now" in proc.stdout
+    with np.load(tmp_path / "episode_000000.npz") as log:
+        assert len(log["t"]) > 0
