@@ -6,6 +6,8 @@ import argparse
 import importlib
 
 BENCHMARKS: dict[str, str] = {
+    "async": "lerobot_ff.benchmarks.async_hop",
+    "async-seams": "lerobot_ff.benchmarks.async_seams",
     "control": "lerobot_ff.benchmarks.control",
     "fit": "lerobot_ff.benchmarks.fit",
     "fuzz": "lerobot_ff.benchmarks.fuzz",

@@ -34,9 +34,8 @@ STATE_SIZE = 7  # x y z rx ry rz gripper
 QUICK_ACT = {"dim_model": 32, "n_heads": 2, "dim_feedforward": 64, "n_encoder_layers": 1, "chunk_size": 10}
 
 
-def make_act(camera_size: tuple[int, int], quick: bool):
-    """ACT (random weights, no download) and its pre-processor for two cameras of ``camera_size`` (w, h) px."""
-    import torch
+def make_act(camera_size: tuple[int, int], quick: bool, cameras: tuple[str, ...] = CAMERAS):
+    """ACT (random weights, no download) and its pre-processor for ``cameras`` of ``camera_size`` (w, h) px."""
     from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
     from lerobot.policies.act.configuration_act import ACTConfig
     from lerobot.policies.act.modeling_act import ACTPolicy
@@ -44,7 +43,7 @@ def make_act(camera_size: tuple[int, int], quick: bool):
 
     width, height = camera_size
     inputs = {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(STATE_SIZE,))}
-    for name in CAMERAS:
+    for name in cameras:
         inputs[f"observation.images.{name}"] = PolicyFeature(
             type=FeatureType.VISUAL, shape=(3, height, width)
         )
@@ -62,19 +61,24 @@ def make_act(camera_size: tuple[int, int], quick: bool):
         },
         **size,
     )
-    stats = {
-        key: {"mean": torch.zeros(feature.shape), "std": torch.ones(feature.shape)}
-        for key, feature in {**inputs, **outputs}.items()
-        if feature.type is not FeatureType.VISUAL
-    }
-    for name in CAMERAS:
-        stats[f"observation.images.{name}"] = {
-            "mean": torch.full((3, 1, 1), 0.45),
-            "std": torch.full((3, 1, 1), 0.25),
-        }
     policy = ACTPolicy(config).eval()
-    preprocessor, _ = make_act_pre_post_processors(config, dataset_stats=stats)
+    preprocessor, _ = make_act_pre_post_processors(config, dataset_stats=act_stats(config))
     return policy, preprocessor
+
+
+def act_stats(config) -> dict:
+    """Normalisation statistics of the random ACT: state and action about 0 with unit spread, images
+    about 0.45 with spread 0.25."""
+    import torch
+    from lerobot.configs.types import FeatureType
+
+    stats = {}
+    for key, feature in {**config.input_features, **config.output_features}.items():
+        if feature.type is FeatureType.VISUAL:
+            stats[key] = {"mean": torch.full((3, 1, 1), 0.45), "std": torch.full((3, 1, 1), 0.25)}
+        else:
+            stats[key] = {"mean": torch.zeros(feature.shape), "std": torch.ones(feature.shape)}
+    return stats
 
 
 class Observation:

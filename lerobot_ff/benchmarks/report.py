@@ -39,3 +39,11 @@ def write_report(report: dict, output: str | Path) -> Path:
     path.write_text(json.dumps(report, indent=2, default=_json_default) + "\n")
     print(f"wrote {path}")
     return path
+
+
+def write_benchmark(
+    name: str, quick: bool, settings: dict, rows: list, metrics: dict, output: str | Path
+) -> Path:
+    """:func:`write_report` of benchmark ``name``'s layout: its settings, rows, metrics and this machine."""
+    report = {"benchmark": name, "quick": quick, "settings": settings, "rows": rows, "metrics": metrics}
+    return write_report({**report, "machine": machine_info()}, output)

@@ -41,7 +41,7 @@ import math
 import numpy as np
 import torch
 
-from lerobot_ff.benchmarks.report import machine_info, write_report
+from lerobot_ff.benchmarks.report import write_benchmark
 from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.control import TelemetryLog
 from lerobot_ff.control.safety import Limit
@@ -150,6 +150,9 @@ class StockEngine:
     def get(self):
         return self.queue.get()
 
+    def wants_inference(self) -> bool:
+        return self.queue.qsize() <= QUEUE_THRESHOLD
+
 
 class FFEngine:
     """ff_rtc's queue logic (:meth:`FFRTCInferenceEngine.produce_chunk`), lock-step."""
@@ -175,6 +178,9 @@ class FFEngine:
 
     def get(self):
         return self.queue.get()
+
+    def wants_inference(self) -> bool:
+        return self.queue.qsize() <= QUEUE_THRESHOLD
 
 
 def make_robot(mode: str, seed: int) -> UrFf:
@@ -203,10 +209,13 @@ def tick_jumps(values: np.ndarray, period_of: np.ndarray, periods: int) -> np.nd
     return jumps
 
 
-def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURATION_S) -> dict:
-    """One lock-step rollout on the simulated ``ur_ff``; the per-period jumps of its telemetry and the seams."""
+def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURATION_S, engine=None) -> dict:
+    """One lock-step rollout on the simulated ``ur_ff``; the per-period jumps of its telemetry and the
+    seams. ``engine``: the queue logic (``begin``, ``finish``, ``get``, ``wants_inference``, ``queue``);
+    None: ``engine_name``'s of :data:`ENGINES`."""
     rng = np.random.default_rng(seed)
-    engine = StockEngine() if engine_name == "rtc" else FFEngine()
+    if engine is None:
+        engine = StockEngine() if engine_name == "rtc" else FFEngine()
     robot = make_robot(mode, seed)
     try:
         observation = robot.get_observation()
@@ -226,7 +235,7 @@ def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURA
                 engine.finish(chunk, index, latency)
                 merged += 1
                 pending = None
-            if pending is None and (engine.queue.qsize() <= QUEUE_THRESHOLD):
+            if pending is None and engine.wants_inference():
                 index, delay, prefix = engine.begin()
                 latency = COLD_S if merged == 0 else LATENCY_S + rng.uniform(-JITTER_S, JITTER_S)
                 chunk = policy.chunk(phase, delay, prefix)
@@ -363,15 +372,5 @@ def main(output: str, quick: bool = False) -> int:
         "robot": "ur_ff, MuJoCo backend, lock-step, default gains and limits",
         "home": runs[0]["home"].tolist(),
     }
-    write_report(
-        {
-            "benchmark": "seams",
-            "quick": quick,
-            "settings": settings,
-            "rows": rows,
-            "metrics": metrics,
-            "machine": machine_info(),
-        },
-        output,
-    )
+    write_benchmark("seams", quick, settings, rows, metrics, output)
     return 0

@@ -32,6 +32,12 @@ def rollout_config():
     return RolloutConfig
 
 
+def async_client_config():
+    from lerobot.async_inference.configs import RobotClientConfig
+
+    return RobotClientConfig
+
+
 def eval_config():
     from lerobot.configs.eval import EvalPipelineConfig
 
@@ -56,6 +62,7 @@ CASES = {
     "sim_rollout_pi05_rtc_spline.yaml": (rollout_config, ["--policy.type=pi05"]),
     "ur_rollout_pi05_rtc.yaml": (rollout_config, ["--policy.type=pi05"]),
     "ur_rollout_pi05_rtc_spline.yaml": (rollout_config, ["--policy.type=pi05"]),
+    "ur_async_client.yaml": (async_client_config, []),
 }
 
 
@@ -119,6 +126,15 @@ def test_hardware_configs_record_in_stream_mode_and_deploy_pose_targets():
     assert rollout.robot.reference_mode == "finite_difference"
     assert set(rollout.robot.cameras) == set(record.robot.cameras)
     assert rollout.fps == record.dataset.fps == rollout.robot.action_fps
+
+
+def test_the_async_client_config_drives_the_rollout_robot_at_its_rate():
+    from lerobot_ff.robots.ur_ff.async_settings import RECOMMENDED_AGGREGATE, check_async_client
+
+    client, rollout = parse("ur_async_client.yaml"), parse("ur_rollout.yaml")
+    check_async_client(client.robot, client.fps, client.aggregate_fn_name)  # no refusal
+    assert client.aggregate_fn_name == RECOMMENDED_AGGREGATE[client.robot.reference_mode]
+    assert client.robot == rollout.robot and client.fps == rollout.fps
 
 
 def test_pi05_training_configs_follow_the_paper():

@@ -14,6 +14,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+FIRST_ACTION_TIMEOUT_S = 120.0  # s: the server loads the policy and infers once, cold
 SERVER_START_TIMEOUT_S = 300.0  # s: the server imports torch and LeRobot (minutes on a loaded 2-core box)
 
 
@@ -99,11 +100,13 @@ class ClientRun:
     def __init__(self, module, config):
         self.client = module.RobotClient(config)
         self.actions: list[dict] = []  # what the robot accepted, in order
+        self.first_action = threading.Event()
         send = self.client.robot.send_action
 
         def recorded(action):
             accepted = send(action)
             self.actions.append(accepted)
+            self.first_action.set()
             return accepted
 
         self.client.robot.send_action = recorded  # the robot object's, seen by the client: a record
@@ -114,9 +117,15 @@ class ClientRun:
             self.receiver.start()
             self.loop.start()
 
-    def run(self, seconds: float) -> bool:
-        """Let the client run until it stops by itself or ``seconds`` s pass; returns whether it
-        stopped by itself. Then stop it as ``async_client``'s ``finally`` does."""
+    def run(self, seconds: float, first_action_timeout_s: float = FIRST_ACTION_TIMEOUT_S) -> bool:
+        """Let the client run until it stops by itself or ``seconds`` s pass after the robot's first
+        action (the server loads the policy and infers cold first: waited up to
+        ``first_action_timeout_s``); returns whether it stopped by itself. Then stop it as
+        ``async_client``'s ``finally`` does."""
+        deadline = time.monotonic() + first_action_timeout_s
+        while not self.first_action.is_set() and time.monotonic() < deadline:
+            if self.client.shutdown_event.wait(0.05):
+                break
         stopped_itself = self.client.shutdown_event.wait(seconds)
         self.client.shutdown_event.set()
         self.loop.join(timeout=30)

@@ -46,21 +46,29 @@ def home_pose() -> np.ndarray:
 
 
 def make_tiny_act_checkpoint(
-    folder: Path, cameras: Mapping[str, tuple[int, int]], center: np.ndarray, seed: int = 0
+    folder: Path,
+    cameras: Mapping[str, tuple[int, int]],
+    center: np.ndarray,
+    seed: int = 0,
+    action_dim: int | None = None,
 ) -> Path:
     """Save a tiny ACT for ur_ff with ``cameras`` {name: (width, height) px} whose actions lie in a
-    box around ``center`` (6,) (m, rad; gripper in [0, 1]); returns its ``pretrained_model`` dir."""
+    box around ``center`` (6,) (m, rad; gripper in [0, 1]) into ``folder/tiny_act``; returns its
+    ``pretrained_model`` dir. ``action_dim`` below 7: a policy for another robot."""
     import torch
+    from lerobot.configs import FeatureType, PolicyFeature
     from lerobot.policies.act.configuration_act import ACTConfig
     from lerobot.policies.act.modeling_act import ACTPolicy
     from lerobot.policies.act.processor_act import make_act_pre_post_processors
     from lerobot.utils.constants import ACTION, OBS_STATE
 
     inputs, outputs = ur_ff_features(cameras)
+    if action_dim is not None:
+        outputs = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(action_dim,))}
     half = np.r_[np.full(3, HALF_BOX_M), np.full(3, HALF_BOX_RAD), 0.5]
     middle = np.r_[center, 0.5]
     box = placeholder_stats(middle - half, middle + half)
-    stats = {OBS_STATE: box, ACTION: box}
+    stats = {OBS_STATE: box, ACTION: {key: value[: outputs[ACTION].shape[0]] for key, value in box.items()}}
     for key in inputs:
         if key != OBS_STATE:
             stats[key] = {"mean": np.full((3, 1, 1), 0.45), "std": np.full((3, 1, 1), 0.25)}

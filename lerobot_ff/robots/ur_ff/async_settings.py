@@ -6,9 +6,17 @@ Its ``fps`` is the rate the robot's reference receives actions at, so it must be
 ``action_fps``: the finite difference divides each step by ``1 / action_fps`` (another rate scales
 the velocity feedforward by ``fps / action_fps``), the spline takes one control point per knot
 (faster points replace each other, slower ones leave the curve padding with the last point). A
-client cannot feed ``stream`` mode (a teleoperator's samples). Which aggregate function keeps each
-mode's reference smoothest is measured in ``lerobot-ff bench async-seams`` (docs/async-inference.md);
-another one runs with a warning.
+client cannot feed ``stream`` mode (a teleoperator's samples).
+
+The aggregate function acts only where chunks overlap. Behind the stock ``policy_server`` they do
+not for ``ur_ff``: the server skips an observation whose state is within 1 (norm) of the last one it
+inferred unless the client's queue has run empty, and ``ur_ff``'s state is in metres and radians, so
+it infers only when the queue is empty. Where chunks do overlap (a server without that filter),
+``lerobot-ff bench async-seams`` measured the smallest worst reference velocity jump around chunk
+changes with ``average`` (0.5 old + 0.5 new) in both ``finite_difference`` and ``spline`` mode: a
+blend splits one chunk change into two steps, entering the overlap (the new chunk's weight) and
+leaving it (the old one's), and equal weights halve the larger (docs/async-inference.md);
+``position`` mode takes the same poses as ``finite_difference`` without the feedforward. Another function runs with a warning.
 """
 
 from __future__ import annotations
@@ -20,9 +28,9 @@ logger = logging.getLogger(__name__)
 
 # reference mode -> the aggregate function whose chunk seams jumped least (bench async-seams)
 RECOMMENDED_AGGREGATE = {
-    "position": "latest_only",
-    "finite_difference": "latest_only",
-    "spline": "weighted_average",
+    "position": "average",
+    "finite_difference": "average",
+    "spline": "average",
 }
 
 
@@ -48,8 +56,9 @@ def check_async_client(robot_config, client_fps: float, aggregate_fn_name: str) 
     recommended = RECOMMENDED_AGGREGATE[mode]
     if aggregate_fn_name != recommended:
         logger.warning(
-            "robot_client --aggregate_fn_name=%s with ur_ff in %s mode: %s made the smallest reference "
-            "jumps at chunk changes (docs/async-inference.md); pass --aggregate_fn_name=%s",
+            "robot_client --aggregate_fn_name=%s with ur_ff in %s mode: where chunks overlap, %s made the "
+            "smallest reference jumps at chunk changes (docs/async-inference.md; behind the stock "
+            "policy_server they do not overlap for ur_ff); pass --aggregate_fn_name=%s",
             aggregate_fn_name,
             mode,
             recommended,
