@@ -6,10 +6,12 @@
 #   UR control PC (lerobot-ff installed):
 #     python -m lerobot.async_inference.robot_client --config_path=configs/lerobot/ur_async_client.yaml \
 #         --server_address=<gpu machine>:8080 \
-#         --pretrained_name_or_path=outputs/train/act_ur_cube_in_hole/checkpoints/last/pretrained_model
+#         --pretrained_name_or_path=outputs/train/act_ur_cube_in_hole/checkpoints/last/pretrained_model \
+#         --robot.policy_provenance=<that folder's lerobot_ff.json copied to this PC>
 #
 # fps is the robot's action_fps (ur_ff refuses another) and the recording's. The policy path is read
-# on the server. Robot settings as in ur_rollout.yaml.
+# on the server; the policy guard reads its provenance here (docs/running-a-ur.md). Robot settings
+# as in ur_rollout.yaml.
 robot:
   type: ur_ff
   backend: rtde

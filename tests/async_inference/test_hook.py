@@ -21,6 +21,7 @@ from lerobot_ff.robots.ur_ff.async_settings import (
     check_async_client,
 )
 from tests.helpers.async_inference import robot_client_module
+from tests.helpers.tiny_act import make_tiny_act_checkpoint
 
 FPS = 15
 
@@ -30,12 +31,18 @@ def client_module(tmp_path_factory):
     return robot_client_module(tmp_path_factory.mktemp("robot_client"))
 
 
-def client_config(client_module, mode="finite_difference", fps=FPS, aggregate=None, **robot):
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """A policy folder the robot's guard can read (no provenance: not refused); no server loads it."""
+    return make_tiny_act_checkpoint(tmp_path_factory.mktemp("act"), {"front": (64, 48)}, np.zeros(6))
+
+
+def client_config(checkpoint, mode="finite_difference", fps=FPS, aggregate=None, **robot):
     from lerobot.async_inference.configs import RobotClientConfig
 
     return RobotClientConfig(
         policy_type="act",
-        pretrained_name_or_path="unused",
+        pretrained_name_or_path=str(checkpoint),
         robot=UrFfConfig(backend="mujoco", sim_seed=0, reference_mode=mode, action_fps=FPS, **robot),
         actions_per_chunk=10,
         server_address="127.0.0.1:1",  # nothing is called in these tests
@@ -95,15 +102,15 @@ def test_an_aggregate_function_other_than_the_recommended_one_warns(mode, caplog
     assert f"--aggregate_fn_name={RECOMMENDED_AGGREGATE[mode]}" in caplog.text
 
 
-def test_the_client_refuses_before_the_robot_connects(client_module):
+def test_the_client_refuses_before_the_robot_connects(client_module, checkpoint):
     with pytest.raises(AsyncClientSettingsError):
-        client_module.RobotClient(client_config(client_module, fps=30))
+        client_module.RobotClient(client_config(checkpoint, fps=30))
     assert not list(rendezvous.robots())
 
 
 @pytest.fixture
-def client(client_module):
-    client = client_module.RobotClient(client_config(client_module))
+def client(client_module, checkpoint):
+    client = client_module.RobotClient(client_config(checkpoint))
     yield client
     client.stop()
 
