@@ -19,10 +19,6 @@ it entering its queue, wall clock; the server infers only such observations for 
 from __future__ import annotations
 
 import contextlib
-import os
-import socket
-import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -30,19 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_ff.async_inference.local_server import LocalPolicyServer
 from lerobot_ff.benchmarks.control import PRIORITY, real_time
 from lerobot_ff.benchmarks.report import write_benchmark
 
 FPS = 15  # Hz: the client's actions and the robot's action_fps
 CAMERA = {"front": (64, 48)}  # px
 CHUNK = 10  # actions per chunk (quick ACT)
-SERVER_START_TIMEOUT_S = 600.0
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def save_checkpoint(folder: Path) -> Path:
@@ -73,37 +63,12 @@ def save_checkpoint(folder: Path) -> Path:
 @contextlib.contextmanager
 def policy_server(workdir: Path):
     """The stock server on 127.0.0.1:<free port>, ready; yields its address."""
-    import grpc
-    from lerobot.transport import services_pb2, services_pb2_grpc
-
-    port = free_port()
-    log = open(workdir / "policy_server.log", "w")
-    process = subprocess.Popen(
-        [sys.executable, "-m", "lerobot.async_inference.policy_server", "--host=127.0.0.1", f"--port={port}"]
-        + [f"--fps={FPS}", "--inference_latency=0", "--obs_queue_timeout=1"],
-        cwd=workdir,
-        env={**os.environ, "PYTHONPATH": ""},
-        stdout=log,
-        stderr=subprocess.STDOUT,
-    )
-    address = f"127.0.0.1:{port}"
+    server = LocalPolicyServer(workdir, FPS)
     try:
-        deadline = time.monotonic() + SERVER_START_TIMEOUT_S
-        with grpc.insecure_channel(address) as channel:
-            stub = services_pb2_grpc.AsyncInferenceStub(channel)
-            while True:
-                if process.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError(f"policy server did not start: see {workdir / 'policy_server.log'}")
-                try:
-                    stub.Ready(services_pb2.Empty(), timeout=5.0)
-                    break
-                except grpc.RpcError:
-                    continue
-        yield address
+        server.wait_ready()
+        yield server.address
     finally:
-        process.kill()
-        process.wait()
-        log.close()
+        server.kill()
 
 
 class ClientLoad:
@@ -111,9 +76,11 @@ class ClientLoad:
     load interface of :func:`real_time`); records must-go observation-to-chunk latencies."""
 
     def __init__(self, address: str, checkpoint: Path, workdir: Path):
-        with contextlib.chdir(workdir):  # the client's logger writes logs/ at import
-            from lerobot.async_inference.configs import RobotClientConfig
-            from lerobot.async_inference.robot_client import RobotClient
+        from lerobot.async_inference.configs import RobotClientConfig
+
+        from lerobot_ff.async_inference import robot_client_module
+
+        RobotClient = robot_client_module(workdir).RobotClient  # noqa: N806  (a class)
 
         from lerobot_ff.robots.ur_ff import UrFfConfig
 

@@ -26,6 +26,7 @@ When does the client get a chunk? Two servers:
 
 from __future__ import annotations
 
+import tempfile
 import threading
 from queue import Queue
 from types import SimpleNamespace
@@ -46,9 +47,12 @@ class ClientQueue:
 
     def __init__(self, aggregate_fn_name: str, server: str):
         from lerobot.async_inference.configs import get_aggregate_function
-        from lerobot.async_inference.robot_client import RobotClient
 
+        from lerobot_ff.async_inference import robot_client_module
         from lerobot_ff.async_inference.hook import stock_of
+
+        with tempfile.TemporaryDirectory() as log_dir:  # the client's import writes logs/ there
+            RobotClient = robot_client_module(log_dir).RobotClient  # noqa: N806  (a class)
 
         self.aggregate = get_aggregate_function(aggregate_fn_name)
         self.server = server

@@ -24,7 +24,7 @@ from lerobot_ff.async_inference.hook import STOP_CAUSE
 from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.robots.ur_ff import UrFfConfig
 from lerobot_ff.robots.ur_ff.async_settings import RECOMMENDED_AGGREGATE
-from tests.helpers.async_inference import ClientRun, PolicyServer, free_port, robot_client_module
+from tests.helpers.async_inference import ClientRun, LocalPolicyServer, free_port, robot_client_module
 from tests.helpers.tiny_act import CHUNK, home_pose, make_tiny_act_checkpoint
 
 pytestmark = pytest.mark.slow
@@ -54,10 +54,10 @@ def checkpoints(workdir) -> dict[str, Path]:
 @pytest.fixture(scope="module")
 def servers(workdir):
     """Two stock servers, started together: ``shared`` for the module, ``doomed`` killed by a test."""
-    started = {name: PolicyServer(workdir, FPS) for name in ("shared", "doomed")}
+    started = {name: LocalPolicyServer(workdir, FPS) for name in ("shared", "doomed")}
     try:
         with ThreadPoolExecutor(2) as pool:
-            list(pool.map(PolicyServer.wait_ready, started.values()))
+            list(pool.map(LocalPolicyServer.wait_ready, started.values()))
         yield started
     finally:
         for server in started.values():
@@ -98,7 +98,7 @@ def run_log(folder: Path) -> dict[str, np.ndarray]:
         return {key: log[key] for key in log.files}
 
 
-def inferences(server: PolicyServer) -> list[bool]:
+def inferences(server: LocalPolicyServer) -> list[bool]:
     """Per inference the server logged so far: whether its observation was a must-go one."""
     lines = server.log.read_text().splitlines()
     return [line.endswith("(must_go: True)") for line in lines if "Running inference for observation" in line]
