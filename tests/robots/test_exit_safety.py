@@ -46,13 +46,17 @@ def test_a_disconnected_robot_is_left_alone(fake_ur, tmp_path):
 
 SCRIPT = """
 import sys
+import time
 from lerobot_ff.robots.ur_ff import UrFf, UrFfConfig
 
 robot = UrFf(UrFfConfig(backend="mujoco", sim_realtime=True, sim_seed=0,
                         sim_cameras={"front": (64, 48)}, telemetry_dir=sys.argv[1]))
 robot.connect()
 robot.get_observation()  # the camera rendered on its renderer's thread
-robot.start_episode(0)
+t0 = robot.now()
+robot.start_episode(0, t0)
+while robot.now() < t0 + 0.05:  # s: some control ticks into the episode
+    time.sleep(0.005)
 robot.get_observation()
 if sys.argv[2] == "raise":
     raise RuntimeError("the caller failed")
