@@ -9,14 +9,16 @@ already is (:data:`REGISTERED_ON`): the robot ``ur_ff`` with ``lerobot.robots``,
 ``ff_rtc`` (with ``lerobot.rollout``; :mod:`lerobot_ff.rollout.hook`), the provenance that
 ``lerobot-train`` checkpoints carry (with ``lerobot.common.train_utils``), the policy guard's view of
 the policy a process loads (with ``lerobot.processor``) or the async client names (with
-``lerobot.async_inference.configs``; all three :mod:`lerobot_ff.policy_provenance`) and the π0.5 preflight (with LeRobot's π0.5;
-:mod:`lerobot_ff.preflight`). Nothing can look a type up before its registry is imported, so this
+``lerobot.async_inference.configs``; all three :mod:`lerobot_ff.policy_provenance`) the π0.5 preflight (with LeRobot's π0.5;
+:mod:`lerobot_ff.preflight`) and the checks of LeRobot's async ``robot_client`` driving ``ur_ff``
+(with ``lerobot.async_inference.robot_client``; :mod:`lerobot_ff.async_inference.hook`). Nothing can look a type up before its registry is imported, so this
 registers everything a process can use without paying for what it does not (``lerobot-ff --help``
 imports no torch). Hardware SDKs and MuJoCo load only when a device connects.
 """
 
 from importlib import import_module
 
+from lerobot_ff.async_inference.hook import install_when_client_loads
 from lerobot_ff.compat import when_imported
 from lerobot_ff.preflight import install_when_pi05_loads
 from lerobot_ff.rollout.hook import install_when_rollout_loads
@@ -52,3 +54,4 @@ for _module, _hook in PROVENANCE_HOOKS.items():
     when_imported(_module, _provenance_hook(_hook))
 install_when_rollout_loads()
 install_when_pi05_loads()
+install_when_client_loads()

@@ -35,6 +35,7 @@ ALLOWED = {
     "rollout": {"compat"},  # --inference.type=ff_rtc
     "preflight": {"compat"},  # the pi0.5 preflight
     "policy_provenance": {"compat", "contracts", "rendezvous"},
+    "async_inference": {"compat", "robots"},  # LeRobot's robot_client driving ur_ff
     "view": {"contracts", "control", "datasets", "trajectory", "viz"},
 }
 BELOW_THE_TOP = set(ALLOWED)

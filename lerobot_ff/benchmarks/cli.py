@@ -7,6 +7,8 @@ import importlib
 
 BENCHMARKS: dict[str, str] = {
     "cli": "lerobot_ff.benchmarks.startup",
+    "async": "lerobot_ff.benchmarks.async_hop",
+    "async-seams": "lerobot_ff.benchmarks.async_seams",
     "control": "lerobot_ff.benchmarks.control",
     "fit": "lerobot_ff.benchmarks.fit",
     "fuzz": "lerobot_ff.benchmarks.fuzz",

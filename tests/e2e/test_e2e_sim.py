@@ -20,8 +20,8 @@ import pytest
 import yaml
 
 from lerobot_ff.contracts import ACTION_KEYS, read_policy_provenance
-from tests.e2e.tiny_act import TINY_ACT
 from tests.helpers.cli import CONFIGS, run_cli
+from tests.helpers.tiny_act_cli import TINY_ACT
 
 pytestmark = pytest.mark.slow
 

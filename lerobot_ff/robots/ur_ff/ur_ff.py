@@ -62,7 +62,7 @@ from lerobot_ff.contracts import (
 )
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
-from . import dataset_hooks
+from . import dataset_hooks, exit_safety
 from .actions import parse_action
 from .backends import make_backend
 from .config_ur_ff import UrFfConfig, safety_limits
@@ -157,6 +157,7 @@ class UrFf(Robot):
         self.stack = stack
         # The stock CLIs never link the teleoperator to the robot: the connected ones meet it here.
         rendezvous.join_robot(self, stream=self.config.reference_mode == "stream")
+        exit_safety.stop_at_exit(self)  # a process that ends without disconnect() disconnects it
         process = self.control_process
         logger.info(
             "%s connected (%s backend, %s mode%s).",
