@@ -222,7 +222,7 @@ def run_episode(config: EpisodeConfig) -> EpisodeResult:
             phase = teleop.operator.phase.value
             if not phases or phases[-1][1] != phase:
                 phases.append((robot.now() - t0, phase))
-            over, error = send_and_check(robot, action)
+            over, error = send_and_check(robot, teleop.executed_action(action))  # DART offset, if on
             if over:
                 break
         wall = time.perf_counter() - wall

@@ -166,6 +166,7 @@ def record_demonstrations(
     from tqdm import tqdm
 
     from lerobot_ff.contracts import telemetry_path
+    from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
     if CONTROLLERS[controller].action_space != "pose":
         raise ValueError(f"demonstrations are recorded as pose targets; {controller!r} sends control points")
@@ -176,6 +177,11 @@ def record_demonstrations(
         if folder.exists():
             shutil.rmtree(folder)
     report, roots = [], []
+    processors = {}
+    if FfScriptedConfig(**(operator or {})).dart_noise_m > 0:  # the robot executes the DART offsets
+        from lerobot_ff.teleoperators.ff_scripted.processor import executed_action_processor
+
+        processors["robot_action_processor"] = executed_action_processor()
     bar = tqdm(
         total=sum(round(demo.duration_s * rate_hz) for demo in demonstrations),
         desc=f"Recording {controller}",
@@ -203,7 +209,7 @@ def record_demonstrations(
                     False,
                     operator,
                 )
-                frames = record_exactly(config, stretch).meta.total_frames
+                frames = record_exactly(config, stretch, **processors).meta.total_frames
                 if frames >= wanted:
                     break
                 # the wall time per simulated second this attempt needed, 10 % spare, for the next one

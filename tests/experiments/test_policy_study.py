@@ -186,6 +186,43 @@ def test_operator_options_reach_the_screening_and_the_recordings_and_key_the_dat
         PolicyStudyConfig(operator={"search_step_m": -0.001})
 
 
+def test_dart_demonstrations_record_the_operators_action_and_execute_the_offset(tmp_path):
+    """With ``dart_noise_m`` the study's recording hands record() the executed-action processor:
+    LeRobot 0.6.1's record_loop stores teleop_action_processor's action and sends
+    robot_action_processor's (pinned here). The dataset then holds the operator's own actions and
+    the perturbed states, frame for frame those of a lock-step trial in which the robot executed
+    the offsets (tests/helpers/operator_trials.py), not those of the trial without them."""
+    import inspect
+
+    import lerobot.scripts.lerobot_record as lerobot_record
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_ff.experiments.policy_demos import Demonstration, record_demonstrations
+    from tests.helpers.operator_trials import dart_trial
+
+    loop = inspect.getsource(lerobot_record).split("def record_loop(", 1)[1].split("\ndef ", 1)[0]
+    assert "action_values = act_processed_teleop" in loop
+    assert "robot_action_to_send = robot_action_processor((act_processed_teleop, obs))" in loop
+    assert "_sent_action = robot.send_action(robot_action_to_send)" in loop
+    assert "build_dataset_frame(dataset.features, action_values, prefix=ACTION)" in loop
+    sigma, frames = 0.002, 100
+    root = tmp_path / "dart"
+    record_demonstrations(
+        root, "local/dart", "finite_difference", [Demonstration(seed=0, duration_s=frames / 15)],
+        15.0, 500.0, 5.0, tmp_path / "record.log", progress=False, operator={"dart_noise_m": sigma},
+    )  # fmt: skip
+    data = LeRobotDataset("local/dart", root=root).hf_dataset.with_format("numpy")
+    actions, states = np.stack(data["action"]), np.stack(data["observation.state"])
+    perturbed, plain = dart_trial(sigma, seed=0), dart_trial(0.0, seed=0)
+    assert len(actions) == frames and len(perturbed["action"]) > frames
+    np.testing.assert_array_equal(actions[:, :2], perturbed["action"][:frames].astype(np.float32))
+    np.testing.assert_array_equal(states[:, :2], perturbed["tcp"][:frames].astype(np.float32))
+    executed = perturbed["executed"][:frames] - perturbed["action"][:frames]
+    assert np.abs(executed).max() > 0.5 * sigma  # the robot did execute offsets in this episode
+    both = min(frames, len(plain["tcp"]))  # the plain trial succeeds sooner
+    assert np.abs(states[:both, :2] - plain["tcp"][:both].astype(np.float32)).max() > 0.5 * sigma
+
+
 def test_record_episodes_end_after_the_frames_asked_for():
     """frames_limit stands in for record()'s keyboard flags: its loop reads exit_early once before
     each frame and no other flag, record() reads stop_recording before and after each episode

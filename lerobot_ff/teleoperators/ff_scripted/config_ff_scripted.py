@@ -41,6 +41,15 @@ class FfScriptedConfig(TeleoperatorConfig):
     # After a jam in the hole: 0 backs up and aligns again; > 0 searches (m between the points of a
     # peck search around where it jammed, ``planner.SEARCH_PATTERN``) before it aligns again.
     search_step_m: float = 0.0
+    # DART-style noise near the hole (``perturbation.LateralNoise``): while the operator holds the
+    # cube above the plate before inserting, its pose within ``dart_radius_m`` laterally of the hole
+    # axis, the robot executes the operator's action plus a smoothly varying lateral offset (a fresh
+    # draw of standard deviation ``dart_noise_m`` m, clipped at 2 standard deviations, every
+    # ``dart_segment_s`` s, blended to), while the dataset records the operator's own action. 0: off. The robot side adds
+    # the offset: ``processor.executed_action_processor()`` as record()'s ``robot_action_processor``.
+    dart_noise_m: float = 0.0
+    dart_segment_s: float = 1.0
+    dart_radius_m: float = 0.03
 
     def __post_init__(self):
         if self.rate_hz is not None and not self.rate_hz > 0:
@@ -53,6 +62,14 @@ class FfScriptedConfig(TeleoperatorConfig):
             raise ValueError(f"perception_error_m must be >= 0 m, got {self.perception_error_m}")
         if not self.search_step_m >= 0:
             raise ValueError(f"search_step_m must be >= 0 m, got {self.search_step_m}")
+        if not self.dart_noise_m >= 0:
+            raise ValueError(f"dart_noise_m must be >= 0 m, got {self.dart_noise_m}")
+        if not self.dart_segment_s > 0:
+            raise ValueError(f"dart_segment_s must be > 0 s, got {self.dart_segment_s}")
+        if not self.dart_radius_m > 0:
+            raise ValueError(f"dart_radius_m must be > 0 m, got {self.dart_radius_m}")
+        if self.dart_noise_m > 0 and self.rate_hz is None:
+            raise ValueError("dart_noise_m > 0 perturbs the actions get_action returns: it needs a rate_hz")
         for name in ("speed_mps", "near_speed_mps", "fine_speed_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0 m/s, got {getattr(self, name)}")

@@ -15,6 +15,17 @@ keys (the pose target or B-spline control point, and the gripper). With
 robot's ``feed_stream`` at ``rate_hz`` (every control period when None), so the robot gets
 references at the operator's rate whatever rate the recording runs at. The hook runs in the
 control thread in real time; a lock keeps it and ``get_action`` apart.
+
+DART-style noise near the hole (``dart_noise_m`` > 0, :mod:`.perturbation`): ``get_action`` still
+returns the operator's own action, which the dataset records; :meth:`FfScripted.executed_action`
+adds the offset to it for the robot. LeRobot's ``record_loop`` stores ``teleop_action_processor``'s
+output and sends ``robot_action_processor``'s, so :func:`.processor.executed_action_processor` as
+``record(cfg, robot_action_processor=...)`` is the seam; the stock ``lerobot-record`` CLI builds
+identity pipelines, and there the operator's next ``get_action`` raises rather than record
+demonstrations that were never perturbed. The operator knows the offset it made the robot execute
+and judges its arrival and the cube's alignment without it: its actions stay the plan it follows
+unperturbed, the on-axis targets, which from the off-axis states the robot visits point back to
+the axis.
 """
 
 from __future__ import annotations
@@ -32,6 +43,7 @@ from lerobot_ff import rendezvous
 from lerobot_ff.contracts import ACTION_KEYS, GRIPPER_KEY, POSE_KEYS
 from lerobot_ff.teleoperators.ff_scripted.config_ff_scripted import FfScriptedConfig
 from lerobot_ff.teleoperators.ff_scripted.operator import ScriptedOperator
+from lerobot_ff.teleoperators.ff_scripted.perturbation import LateralNoise
 from lerobot_ff.teleoperators.ff_scripted.planner import Perception, Skill
 from lerobot_ff.trajectory.so3 import RotvecUnwrapper
 
@@ -55,6 +67,10 @@ class FfScripted(Teleoperator):
         self._action_rotvec = RotvecUnwrapper()  # recorded actions stay continuous through |r| = pi
         self._trial_start: float | None = None
         self.trials_started = 0  # operators made (one per scene reset), numbering their seeds
+        self._noise: LateralNoise | None = None  # the DART offset's process (None: off)
+        self._offset = np.zeros(2)  # m: the offset of the latest action get_action returned
+        self._executed_offset = np.zeros(2)  # m: the offset in the action the robot executes now
+        self._offset_pending = False  # get_action returned an action executed_action has not seen
 
     @cached_property
     def action_features(self) -> dict[str, type]:
@@ -104,6 +120,8 @@ class FfScripted(Teleoperator):
         driver = getattr(robot, "driver", robot)
         if not _has_simulation(driver):
             raise ValueError(f"ff_scripted needs the MuJoCo cube-in-hole simulation, got {robot!r}")
+        if stream and self.config.dart_noise_m > 0:
+            raise ValueError("dart_noise_m > 0 perturbs get_action's actions: it cannot feed a stream")
         if stream and not callable(getattr(robot, "feed_stream", None)):
             raise ValueError(
                 f"attach(stream=True) needs a robot with feed_stream(t, pose, gripper), got {robot!r}"
@@ -125,8 +143,29 @@ class FfScripted(Teleoperator):
             if self._stream_robot is None or self.operator.output_pose is None:
                 self._advance(driver, driver.now())
             pose, gripper = self.operator.output_pose.copy(), self.operator.gripper
+            if self._noise is not None:
+                self._next_offset()
         pose[3:] = self._action_rotvec(pose[3:])
         return {**dict(zip(POSE_KEYS, pose.tolist(), strict=True)), GRIPPER_KEY: gripper}
+
+    def executed_action(self, action: dict[str, float]) -> dict[str, float]:
+        """The action the robot should execute for ``action`` (the latest of ``get_action``): the
+        same dict without DART noise; with it, a copy whose x and y carry the offset (m; a pose
+        target or B-spline control point alike: a spline shifts with its control points)."""
+        if self._noise is None:
+            return action
+        with self._lock:
+            offset = self._offset.copy()
+            self._executed_offset, self._offset_pending = offset, False
+        executed = dict(action)
+        for key, delta in zip(POSE_KEYS[:2], offset, strict=True):
+            executed[key] = float(action[key] + delta)
+        return executed
+
+    @property
+    def executed_offset_m(self) -> np.ndarray:
+        """(2,) m: the DART offset (x, y) in the action the robot executes now (zeros when off)."""
+        return self._executed_offset.copy()
 
     def send_feedback(self, feedback: dict[str, Any]) -> None:
         """The operator needs no feedback: it watches the simulation."""
@@ -173,13 +212,39 @@ class FfScripted(Teleoperator):
             lookahead=cfg.lookahead,
             seed=None if cfg.seed is None else [cfg.seed, self.trials_started],
         )
+        self._noise = None
+        if cfg.dart_noise_m > 0:
+            noise_seed = None if cfg.seed is None else [cfg.seed, self.trials_started, 1]
+            self._noise = LateralNoise(cfg.dart_noise_m, cfg.dart_segment_s, noise_seed)
+        self._offset, self._executed_offset, self._offset_pending = np.zeros(2), np.zeros(2), False
         self.trials_started += 1
         self._trial_start = driver.trial_start_s
         self._observe(driver, driver.now())
 
     def _observe(self, driver, t: float) -> None:
-        state = driver.read_state()
-        self.operator.observe(Perception(t, state.tcp_pose, driver.cube_pose(), driver.gripper.position()))
+        tcp, cube = driver.read_state().tcp_pose, driver.cube_pose()
+        if self._executed_offset.any():  # judged without its own offset (the cube is in the hand)
+            tcp, cube = tcp.copy(), cube.copy()
+            tcp[:2] -= self._executed_offset
+            cube[:2] -= self._executed_offset
+        self.operator.observe(Perception(t, tcp, cube, driver.gripper.position()))
+
+    def _next_offset(self) -> None:
+        """The DART offset of the action just published: the noise inside the bottleneck (from zero
+        at each entry), none outside it."""
+        if self._offset_pending:
+            raise RuntimeError(
+                "ff_scripted with dart_noise_m > 0: the robot never executed the last action's offset. "
+                "Send teleop.executed_action(action) to the robot: in record(), "
+                "robot_action_processor=lerobot_ff.teleoperators.ff_scripted.processor.executed_action_processor() "
+                "(the stock lerobot-record CLI cannot)"
+            )
+        if self.operator.near_hole(self.config.dart_radius_m):
+            self._offset = self._noise.advance(1.0 / self.config.rate_hz)
+        else:
+            self._noise.reset()
+            self._offset = np.zeros(2)
+        self._offset_pending = True
 
     def _advance(self, driver, t: float, publish: bool = True) -> bool:
         if self.operator.decision_due(t, publish):

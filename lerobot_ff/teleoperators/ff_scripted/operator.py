@@ -32,6 +32,8 @@ from lerobot_ff.teleoperators.ff_scripted.planner import (
 )
 
 ACTION_SPACES = ("pose", "bspline")
+# the phases in which the operator holds the cube above the plate on its way into the hole
+BOTTLENECK_PHASES = (Phase.TRANSFER, Phase.ALIGN)
 DECISION_PERIOD_S = 0.01  # s: the operator re-decides at most this often
 TIME_TOLERANCE_S = 1e-9  # s: clock readings this close count as equal (lock-step sums of periods)
 
@@ -87,6 +89,14 @@ class ScriptedOperator:
     @property
     def phase(self) -> Phase:
         return self.machine.phase
+
+    def near_hole(self, radius_m: float) -> bool:
+        """The bottleneck: the operator carries or aligns the cube above the plate, before inserting,
+        and its published pose lies within ``radius_m`` m of the hole axis laterally."""
+        if self.output_pose is None or self.machine.phase not in BOTTLENECK_PHASES:
+            return False
+        lateral = self.output_pose[:2] - np.asarray(self.machine.hole.centre)
+        return float(np.linalg.norm(lateral)) <= radius_m
 
     def observe(self, seen: Perception) -> None:
         """Remember what was seen, as the operator judges it (the cube's position off by its current

@@ -27,22 +27,6 @@ def run_trial(robot: UrFf, teleop: FfScripted, max_actions: int) -> dict:
     return state
 
 
-@pytest.fixture
-def connected():
-    devices = []
-
-    def connect(robot: UrFf, teleop: FfScripted):
-        teleop.connect()  # the stock CLIs connect the teleoperator first
-        robot.connect()
-        devices.extend([robot, teleop])
-        return robot, teleop
-
-    yield connect
-    for device in devices:
-        if device.is_connected:
-            device.disconnect()
-
-
 def test_made_by_lerobots_factory_with_ur_ffs_action_keys():
     teleop = make_teleoperator_from_config(FfScriptedConfig(id="op"))
     assert isinstance(teleop, FfScripted)
