@@ -22,6 +22,8 @@ mass_kg: 5
 operator:                # the demonstrations' operator (ff_scripted fields): less precise than the default
   perception_error_m: 0.0015  # (0.6 mm), so it jams now and then, and it searches after a jam,
   search_step_m: 0.002        # pecking 2 mm around it: demonstrations of recovering near the hole
+  # dart_noise_m: 0.002      # (lever, not adopted) the robot executes a lateral offset near the hole, the
+                              # dataset records the operator's action: docs/EXPERIMENTS.md, "Levers of issue 23"
 # training: stock lerobot-train, the same for the three datasets
 policy_type: act
 policy:                  # --policy.<key>=<value>: a small state-based ACT (no images, no VAE)
