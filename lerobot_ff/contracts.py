@@ -35,6 +35,25 @@ ENVIRONMENT_STATE_KEYS: tuple[str, ...] = ("cube.x", "cube.y", "cube.z", "cube.r
 """Simulation only (``ur_ff`` with ``sim_environment_state``): the cube's pose in the base frame,
 centre (m) and rotation vector (rad); a dataset stores them as ``observation.environment_state``."""
 
+HOLE_FRAME_STATE_KEYS: tuple[str, ...] = (
+    "cube_in_hole.x",
+    "cube_in_hole.y",
+    "cube_in_hole.z",
+    "cube_in_hole.rx",
+    "cube_in_hole.ry",
+    "cube_in_hole.rz",
+)
+"""Simulation only (``sim_environment_frame="hole"``): the cube's pose in the hole's frame (origin on
+the hole axis at the plate's top surface, the fixture's axes), centre (m) and rotation vector (rad)."""
+
+WRENCH_KEYS: tuple[str, ...] = ("fx.N", "fy.N", "fz.N", "tx.Nm", "ty.Nm", "tz.Nm")
+"""``ur_ff`` with ``observe_wrench``: the conditioned wrench the admittance law got on the tick of the
+observed pose, base frame, the force (N) and torque (N m) the environment applies to the tool."""
+
+REFERENCE_KEYS: tuple[str, ...] = ("x_d.pos", "y_d.pos", "z_d.pos", "rx_d.pos", "ry_d.pos", "rz_d.pos")
+"""``ur_ff`` with ``observe_reference``: the reference pose ``x_d`` the controller tracked on the tick
+of the observed pose, base frame, position (m) and rotation vector (rad)."""
+
 ENVIRONMENT_STATE_FEATURE = "observation.environment_state"
 """LeRobot's feature name of privileged, non-robot state (what ACT and diffusion accept instead of images)."""
 

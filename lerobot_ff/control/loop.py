@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import gc
 import logging
+import math
 import os
 import sys
 import threading
@@ -54,6 +55,10 @@ class LoopSnapshot(NamedTuple):
     tcp_twist: np.ndarray  # (6,) [v m/s; w rad/s], base frame
     gripper_position: float  # measured gripper position in [0, 1]
     reference_update_time: float | None  # s, driver clock: the reference's last update (None: none yet)
+    wrench: (
+        np.ndarray
+    )  # (6,) [N; N m] base frame: the conditioned wrench the law got that tick (NaN: inputs not finite)
+    reference_pose: np.ndarray  # (6,) x_d the tick tracked: base frame, m + rotation vector rad
 
 
 @dataclass
@@ -134,6 +139,8 @@ class ControlLoop:
         self._zero = np.zeros(6)
         self._pose = np.zeros(6)
         self._twist = np.zeros(6)
+        self._wrench = np.zeros(6)  # conditioned wrench of the last tick (zero before the first)
+        self._reference_pose = np.zeros(6)  # x_d of the last tick (the measured pose before the first)
         self._result = TickResult()
 
     # --- called by the owner (robot, env, experiment) -------------------------------------
@@ -145,6 +152,8 @@ class ControlLoop:
             check_state(state)
             t = self.driver.now() if t is None else t
             self._store_state(state)
+            self._wrench[:] = 0.0
+            self._reference_pose[...] = self._pose
             self.reference.reset(self._pose.copy(), t)
             self.controller.reset(state.tcp_pose)
             self.conditioner.reset()
@@ -185,13 +194,16 @@ class ControlLoop:
             self.gripper_target = min(max(float(position), 0.0), 1.0)
 
     def snapshot(self) -> LoopSnapshot:
-        """Copies of the measured TCP pose and twist, the gripper position and the reference's last update time."""
+        """Copies of the measured TCP pose and twist, the gripper position, the reference's last update
+        time, and the conditioned wrench and reference pose of the same tick."""
         with self.lock:
             return LoopSnapshot(
                 self._pose.copy(),
                 self._twist.copy(),
                 self.gripper_position,
                 self.reference.last_update_time,
+                self._wrench.copy(),
+                self._reference_pose.copy(),
             )
 
     def swap_telemetry(self, telemetry: TelemetryLog) -> TelemetryLog:
@@ -241,6 +253,8 @@ class ControlLoop:
         wrench = self.conditioner(state.wrench, x, dt) if finite else self._zero
         if finite:  # thresholds on the measured wrench; the law gets the filtered one
             safety.check_force(self.conditioner.measured)
+        self._wrench[...] = wrench if finite else math.nan  # no conditioned wrench on this tick
+        self._reference_pose[...] = x_d
         rest = stale or not finite or not sampled or safety.stop_reason is not None
         if rest:
             target = self._zero

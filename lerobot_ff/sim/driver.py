@@ -311,6 +311,12 @@ class MujocoDriver:
         with self.lock:
             return self.task.cube_pose()
 
+    def cube_pose_in_hole(self) -> np.ndarray:
+        """(6,) the cube's pose in the hole's frame (origin on the hole axis at the plate's top surface,
+        axes the fixture's): centre m, rotation vector rad."""
+        with self.lock:
+            return self.task.cube_pose_in_hole()
+
     def task_state(self) -> dict:
         """The trial so far: ``success`` (cube through the hole, latched), ``completion_time_s``
         (s from the reset to success, None before), ``insertion_force_peak_n`` (N, largest |F| at the

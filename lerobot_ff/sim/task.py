@@ -31,6 +31,7 @@ class CubeInHoleTask:
         self.model, self.data, self.sensor, self.rng = model, data, sensor, rng
         self.hole = scene.HoleGeometry.from_model(model, data)
         self._cube_body = model.body("cube").id
+        self._fixture_body = model.body("fixture").id
         cube_joint = model.joint("cube_joint")
         self._cube_qadr = cube_joint.qposadr[0]
         self._cube_dofadr = cube_joint.dofadr[0]
@@ -83,6 +84,19 @@ class CubeInHoleTask:
         rotvec = np.zeros(3)
         mujoco.mju_quat2Vel(rotvec, self.data.xquat[self._cube_body], 1.0)
         return np.concatenate([self.data.xpos[self._cube_body], rotvec])
+
+    def cube_pose_in_hole(self) -> np.ndarray:
+        """(6,) the cube's pose in the hole's frame (origin on the hole axis at the plate's top surface,
+        axes the fixture's): centre m, rotation vector rad."""
+        fixture = self.data.xquat[self._fixture_body]
+        inverse, relative, rotvec = np.zeros(4), np.zeros(4), np.zeros(3)
+        mujoco.mju_negQuat(inverse, fixture)
+        mujoco.mju_mulQuat(relative, inverse, self.data.xquat[self._cube_body])
+        mujoco.mju_quat2Vel(rotvec, relative, 1.0)
+        origin = np.array([*self.hole.centre, self.hole.top_z])
+        offset = self.data.xpos[self._cube_body] - origin
+        centre = self.data.xmat[self._fixture_body].reshape(3, 3).T @ offset
+        return np.concatenate([centre, rotvec])
 
     def state(self) -> dict:
         """The trial so far (see :meth:`lerobot_ff.sim.driver.MujocoDriver.task_state`)."""

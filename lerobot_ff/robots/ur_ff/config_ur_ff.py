@@ -17,6 +17,7 @@ from lerobot_ff.trajectory.reference import INTERPOLATIONS, MODES
 BACKENDS = ("rtde", "mujoco")
 GRIPPERS = ("none", "robotiq")
 REACH_CHECKS = ("warn", "error", "off")
+ENVIRONMENT_FRAMES = ("base", "hole")  # sim_environment_state: the frame of the cube's pose
 CELL_WORKSPACE_MIN_M = (-0.9, -0.9, 0.0)  # the cell's box (m), tighter than SafetyLimits' default
 CELL_WORKSPACE_MAX_M = (0.9, 0.9, 1.0)
 
@@ -141,6 +142,12 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
         default_factory=dict
     )  # mujoco: name -> (width, height) px
     observe_twist: bool = False  # add x.vel .. rz.vel (measured TCP twist) to the observation
+    # add fx.N .. tz.Nm: the conditioned wrench (N, N m, base frame) the admittance law got on the tick
+    # of the observed pose (contracts.WRENCH_KEYS)
+    observe_wrench: bool = False
+    # add x_d.pos .. rz_d.pos: the reference pose (m, rotation vector rad, base frame) the controller
+    # tracked on that tick; at K = 500 N/m the measured pose sits 10 mm from it per 5 N of contact
+    observe_reference: bool = False
 
     # Simulation (backend "mujoco")
     sim_realtime: bool = (
@@ -150,6 +157,9 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
     sim_environment_state: bool = (
         False  # add the cube's pose (contracts.ENVIRONMENT_STATE_KEYS) to the observation
     )
+    # the frame of that pose: "base" (cube.x .. cube.rz) or "hole" (cube_in_hole.x .. cube_in_hole.rz:
+    # origin on the hole axis at the plate's top surface, contracts.HOLE_FRAME_STATE_KEYS)
+    sim_environment_frame: str = "base"
 
     # Control-rate telemetry: episode_XXXXXX.npz per recorded episode into <dataset root>/meta/ff_telemetry
     # (lerobot-ff convert reads it there). A directory here replaces that, and a connection that records
@@ -171,6 +181,7 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
             ("command_interface", self.command_interface, COMMAND_INTERFACES),
             ("gripper", self.gripper, GRIPPERS),
             ("workspace_reach_check", self.workspace_reach_check, REACH_CHECKS),
+            ("sim_environment_frame", self.sim_environment_frame, ENVIRONMENT_FRAMES),
         ):
             if value not in valid:
                 raise ValueError(f"{name} must be one of {', '.join(valid)}; got {value!r}")
@@ -207,6 +218,11 @@ class UrFfConfig(RobotConfig, SafetyLimitFlags):
             raise ValueError(
                 "sim_environment_state needs backend 'mujoco': the cube's pose is privileged simulation "
                 f"state that no sensor of a real cell measures (backend is {self.backend!r})"
+            )
+        if self.sim_environment_frame != "base" and not self.sim_environment_state:
+            raise ValueError(
+                f"sim_environment_frame={self.sim_environment_frame!r} needs sim_environment_state: "
+                "it is the frame of the cube's pose, which only sim_environment_state observes"
             )
         for name, size in self.sim_cameras.items():
             if len(size) != 2 or min(size) < 1:

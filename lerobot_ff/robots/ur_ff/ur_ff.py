@@ -30,6 +30,13 @@ rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validat
   curve stays C2 and follows the latest pose; a warning says so once per burst (until the actions
   pause and the reference restarts).
 
+Observations (``observation.state``): the measured TCP pose (``x.pos .. rz.pos``) and gripper, and
+on request, all from the control loop's latest tick (:meth:`ControlLoop.snapshot`): the measured
+twist (``observe_twist``), the conditioned wrench (``observe_wrench``: ``fx.N .. tz.Nm``), the
+reference pose ``x_d`` (``observe_reference``: ``x_d.pos .. rz_d.pos``); in simulation the cube's
+pose (``sim_environment_state``, in the base or the hole's frame: ``sim_environment_frame``). An
+entry that is not finite raises ``ValueError``: it never reaches a dataset.
+
 Stream mode: a teleoperator in the same process calls :meth:`UrFf.feed_stream` at its own rate;
 ``send_action`` then only sets the gripper.
 
@@ -43,10 +50,12 @@ stock lerobot-record writes each episode's log into ``<dataset root>/meta/ff_tel
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
 
+import numpy as np
 from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 from lerobot.utils.errors import DeviceNotConnectedError
@@ -55,12 +64,15 @@ from lerobot_ff import rendezvous
 from lerobot_ff.contracts import (
     ENVIRONMENT_STATE_KEYS,
     GRIPPER_KEY,
+    HOLE_FRAME_STATE_KEYS,
     POSE_KEYS,
+    REFERENCE_KEYS,
     VELOCITY_KEYS,
+    WRENCH_KEYS,
     check_pose,
     real_number,
 )
-from lerobot_ff.trajectory.so3 import RotvecUnwrapper
+from lerobot_ff.trajectory.so3 import RotvecUnwrapper, closest_rotvec
 
 from . import dataset_hooks
 from .actions import parse_action
@@ -100,9 +112,17 @@ class UrFf(Robot):
             *POSE_KEYS,
             GRIPPER_KEY,
             *(VELOCITY_KEYS if self.config.observe_twist else ()),
-            *(ENVIRONMENT_STATE_KEYS if self.config.sim_environment_state else ()),
+            *(WRENCH_KEYS if self.config.observe_wrench else ()),
+            *(REFERENCE_KEYS if self.config.observe_reference else ()),
+            *(self._environment_keys if self.config.sim_environment_state else ()),
         ]
         return dict.fromkeys(keys, float)
+
+    @property
+    def _environment_keys(self) -> tuple[str, ...]:
+        return (
+            HOLE_FRAME_STATE_KEYS if self.config.sim_environment_frame == "hole" else ENVIRONMENT_STATE_KEYS
+        )
 
     @cached_property
     def observation_features(self) -> dict[str, type | tuple]:
@@ -199,16 +219,34 @@ class UrFf(Robot):
         self.stack.check()
         self.episodes.observed(self.driver.now())
         measured = self.loop.snapshot()
-        pose = measured.tcp_pose
-        pose[3:] = self._observed_rotvec(pose[3:])
-        observation = dict(zip(POSE_KEYS, pose.tolist(), strict=True))
-        observation[GRIPPER_KEY] = float(measured.gripper_position)
+        pose, reference = measured.tcp_pose, measured.reference_pose
+        state = [(POSE_KEYS, pose), ((GRIPPER_KEY,), np.array([measured.gripper_position]))]
         if self.config.observe_twist:
-            observation.update(zip(VELOCITY_KEYS, measured.tcp_twist.tolist(), strict=True))
+            state.append((VELOCITY_KEYS, measured.tcp_twist))
+        if self.config.observe_wrench:
+            state.append((WRENCH_KEYS, measured.wrench))
+        if self.config.observe_reference:
+            state.append((REFERENCE_KEYS, reference))
+        cube = None
         if self.config.sim_environment_state:
-            cube = self.driver.cube_pose()
+            hole = self.config.sim_environment_frame == "hole"
+            cube = self.driver.cube_pose_in_hole() if hole else self.driver.cube_pose()
+            state.append((self._environment_keys, cube))
+        unusable = [
+            key
+            for keys, values in state
+            for key, value in zip(keys, values, strict=True)
+            if not math.isfinite(value)
+        ]
+        if unusable:  # the loop rests on such a tick (NONFINITE); a dataset must not store it silently
+            raise ValueError(f"{self}: observation entries {unusable} are not finite")
+        pose[3:] = self._observed_rotvec(pose[3:])  # continuous through |r| = pi
+        reference[3:] = closest_rotvec(reference[3:], pose[3:])  # the pose's branch: x_d - x small
+        if cube is not None:
             cube[3:] = self._cube_rotvec(cube[3:])
-            observation.update(zip(ENVIRONMENT_STATE_KEYS, cube.tolist(), strict=True))
+        observation = {}
+        for keys, values in state:
+            observation.update(zip(keys, values.tolist(), strict=True))
         observation.update(self.backend.images(self.driver))
         return observation
 
