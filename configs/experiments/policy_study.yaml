@@ -22,6 +22,12 @@ mass_kg: 5
 operator:                # the demonstrations' operator (ff_scripted fields): less precise than the default
   perception_error_m: 0.0015  # (0.6 mm), so it jams now and then, and it searches after a jam,
   search_step_m: 0.002        # pecking 2 mm around it: demonstrations of recovering near the hole
+# what the policy sees beside the TCP pose, gripper and cube (ur_ff options; at these defaults they
+# stay out of the cache keys and results): the conditioned wrench fx.N .. tz.Nm and the reference
+# pose x_d.pos .. rz_d.pos in observation.state, the cube's pose in the base or hole frame
+observe_wrench: false
+observe_reference: false
+sim_environment_frame: base
 # training: stock lerobot-train, the same for the three datasets
 policy_type: act
 policy:                  # --policy.<key>=<value>: a small state-based ACT (no images, no VAE)

@@ -100,10 +100,12 @@ def demonstration_config(
     mass_kg: float,
     resume: bool,
     operator: dict | None = None,
+    observation: dict | None = None,
 ):
     """lerobot-record's configuration (:func:`~lerobot_ff.experiments.recording.record_config`) of
     one demonstration: ``ur_ff`` (MuJoCo, lock-step, the environment state on, no cameras) with
-    ``controller``'s reference mode, ``ff_scripted``, no video."""
+    ``controller``'s reference mode, ``ff_scripted``, no video; ``observation``: more ``UrFfConfig``
+    observation options (``observe_wrench``, ``observe_reference``, ``sim_environment_frame``)."""
     from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
     mode = CONTROLLERS[controller]
@@ -116,6 +118,7 @@ def demonstration_config(
         sim_environment_state=True,
         telemetry_dir=str(root / TELEMETRY_DIR),
         id="policy_study",
+        **(observation or {}),
     )
     teleop = FfScriptedConfig(
         rate_hz=rate_hz,
@@ -149,6 +152,7 @@ def record_demonstrations(
     bar_position: int = 0,
     attempts: int = 3,
     operator: dict | None = None,
+    observation: dict | None = None,
 ) -> list[dict]:
     """Record ``demonstrations`` into a new dataset at ``root`` with ``controller`` (a key of
     :data:`CONTROLLERS` whose action space is pose targets); what LeRobot prints goes to ``log``.
@@ -202,6 +206,7 @@ def record_demonstrations(
                     mass_kg,
                     False,
                     operator,
+                    observation,
                 )
                 frames = record_exactly(config, stretch).meta.total_frames
                 if frames >= wanted:

@@ -10,10 +10,13 @@ import hashlib
 import json
 import types
 import typing
-from dataclasses import asdict, dataclass, field, is_dataclass
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
 
+from lerobot_ff.contracts import ENVIRONMENT_STATE_KEYS, HOLE_FRAME_STATE_KEYS
+from lerobot_ff.envs.sim_robot import sim_robot_config
 from lerobot_ff.experiments.episode import BASELINE
+from lerobot_ff.robots.ur_ff import UrFfConfig
 
 EXPERIMENT = "policy_study"
 DATASETS = ("position", "finite_difference", "spline")  # the three trainings' data
@@ -40,6 +43,13 @@ ROWS: dict[str, Row] = {
 }
 
 
+OBSERVATION_OPTIONS = ("observe_wrench", "observe_reference", "sim_environment_frame")
+OBSERVATION_DEFAULTS = {
+    option.name: option.default for option in fields(UrFfConfig) if option.name in OBSERVATION_OPTIONS
+}
+"""The study's ur_ff observation options and their defaults (UrFfConfig's: today's observation)."""
+
+
 @dataclass
 class PolicyStudyConfig:
     """The whole study. Units: Hz, N/m, kg, s. ``policy`` holds ``--policy.<key>=<value>``
@@ -58,6 +68,12 @@ class PolicyStudyConfig:
     stiffness_n_per_m: float = 500.0
     mass_kg: float = 5.0
     operator: dict = field(default_factory=dict)  # other FfScriptedConfig fields of the demonstrations
+    # what the policy sees beside the TCP pose, the gripper and the cube (ur_ff's options, in the
+    # demonstrations and the rollouts): the conditioned wrench (fx.N .. tz.Nm) and the reference pose
+    # (x_d.pos .. rz_d.pos) in observation.state, the cube's pose in the "base" or "hole" frame
+    observe_wrench: bool = False
+    observe_reference: bool = False
+    sim_environment_frame: str = "base"
     # training (lerobot-train)
     policy_type: str = "act"
     policy: dict = field(default_factory=dict)
@@ -91,6 +107,7 @@ class PolicyStudyConfig:
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
         self.stiffness_n_per_m, self.mass_kg = float(self.stiffness_n_per_m), float(self.mass_kg)
         self.policy, self.train, self.operator = dict(self.policy), dict(self.train), dict(self.operator)
+        sim_robot_config(sim_environment_state=True, **self.observation())  # a bad option fails here
         from lerobot_ff.teleoperators.ff_scripted import FfScriptedConfig
 
         clash = {"rate_hz", "action_space", "seed", "id"} & set(self.operator)
@@ -108,6 +125,8 @@ class PolicyStudyConfig:
         settings = {key: getattr(self, key) for key in keys}
         if self.operator:  # only when set: earlier recordings keep their key
             settings["operator"] = dict(self.operator)
+        if self.observation():  # likewise
+            settings["observation"] = self.observation()
         settings["episode_frames"] = "exact"  # not the wall clock's few more (frames_limit)
         return settings
 
@@ -125,9 +144,23 @@ class PolicyStudyConfig:
     def settings(self) -> dict:
         """What defines the results: everything but where they go, the parallelism and the bars."""
         settings = asdict(self)
-        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads"):
+        for key in ("cache_dir", "output_dir", "progress", "workers", "torch_threads", *OBSERVATION_DEFAULTS):
             settings.pop(key)
+        if self.observation():  # absent by default: the committed results keep their settings
+            settings["observation"] = self.observation()
         return settings
+
+    def observation(self) -> dict:
+        """The ``UrFfConfig`` observation options that differ from ur_ff's defaults (none by default)."""
+        return {
+            key: getattr(self, key)
+            for key, default in OBSERVATION_DEFAULTS.items()
+            if getattr(self, key) != default
+        }
+
+    def environment_keys(self) -> tuple[str, ...]:
+        """The observation entries of the cube's pose, which the datasets hold as the environment state."""
+        return HOLE_FRAME_STATE_KEYS if self.sim_environment_frame == "hole" else ENVIRONMENT_STATE_KEYS
 
 
 def stage_key(settings: dict) -> str:

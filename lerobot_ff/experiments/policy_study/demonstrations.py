@@ -62,6 +62,7 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
             progress=config.progress,
             bar_position=position,
             operator=config.operator,
+            observation=config.observation(),
         )
         for position, name in enumerate(RECORDED)
     ]
@@ -70,7 +71,7 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
         json.dumps(dict(zip(RECORDED, recorded, strict=True)), indent=1)
     )
     for name in RECORDED:
-        split_environment_state(folder / f"{name}_raw", roots[name])
+        split_environment_state(folder / f"{name}_raw", roots[name], config.environment_keys())
         shutil.rmtree(folder / f"{name}_raw")
     convert_dataset(
         repo_id(RECORDED[1]), roots[RECORDED[1]], roots["spline"], output_repo_id=repo_id("spline")

@@ -16,13 +16,12 @@ import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
-from lerobot_ff.contracts import ENVIRONMENT_STATE_KEYS
 from lerobot_ff.envs.cube_in_hole import TASK_DESCRIPTION
 from lerobot_ff.experiments.episode import (
     controller_robot_config,
@@ -34,7 +33,6 @@ from lerobot_ff.experiments.policy_study.config import EXPERIMENT, ROWS, PolicyS
 from lerobot_ff.robots.ur_ff import UrFf
 
 LIFT_M = 0.02  # m: the cube counts as lifted this far above its resting height
-CUBE_Z = ENVIRONMENT_STATE_KEYS[2]  # the observation entry of the cube centre's height (m)
 
 
 @dataclass(frozen=True)
@@ -48,6 +46,9 @@ class RolloutJob:
     mass_kg: float
     timeout_s: float
     torch_threads: int
+    observation: dict = field(
+        default_factory=dict
+    )  # ur_ff's observation options (PolicyStudyConfig.observation)
 
 
 def velocity_jumps(telemetry: dict[str, np.ndarray], frames: int, rate_hz: float, period: int):
@@ -138,6 +139,7 @@ def study_robot(job: RolloutJob, seed: int) -> UrFf:
             sim_environment_state=True,
             allow_mismatched_policy=row.mismatched,
             id=EXPERIMENT,
+            **job.observation,
         )
     )
 
@@ -168,9 +170,10 @@ def run_trial(robot: UrFf, policy: StudyPolicy, job: RolloutJob) -> Trial:
     error, transfer, frames, rest_z = None, [], 0, None
     for frames in range(1, math.ceil(job.timeout_s * job.rate_hz) + 1):  # noqa: B007
         observation = robot.get_observation()
-        rest_z = observation[CUBE_Z] if rest_z is None else rest_z
+        cube_z = robot.driver.cube_pose()[2]  # m, base frame, as observed (nothing stepped since)
+        rest_z = cube_z if rest_z is None else rest_z
         start = robot.now() - t0
-        if observation[CUBE_Z] > rest_z + LIFT_M and not robot.driver.task_state()["cube_in_hole_region"]:
+        if cube_z > rest_z + LIFT_M and not robot.driver.task_state()["cube_in_hole_region"]:
             transfer.append((start, start + 1.0 / job.rate_hz))
         over, error = send_and_check(robot, policy.act(observation, robot.name))
         if over:
@@ -247,6 +250,7 @@ def rollout_jobs(
             mass_kg=config.mass_kg,
             timeout_s=config.timeout_s,
             torch_threads=1 if config.workers > 1 else config.torch_threads,
+            observation=config.observation(),
         )
         for row in config.rows
         for i in range(0, len(seeds), block)
