@@ -102,6 +102,24 @@ def test_nan_state_rejects_the_command_and_holds():
     assert not loop.safety.flags & Limit.NONFINITE
 
 
+def test_snapshot_holds_the_ticks_conditioned_wrench_and_reference_pose():
+    """What the tick logged is what the snapshot says: the wrench the law got and x_d; a tick whose
+    inputs are not finite has no conditioned wrench (NaN), never a stale or zero one."""
+    loop, driver = make_loop(wrench=lambda pose: np.array([0.0, 0.0, 6.0, 0.0, 0.0, 0.0]))
+    before = loop.snapshot()
+    np.testing.assert_array_equal(before.reference_pose, HOME)  # at rest where it was reset
+    np.testing.assert_array_equal(before.wrench, np.zeros(6))
+    step_target(loop, np.array([0.01, 0, 0, 0, 0, 0]), ticks=30)
+    logged, snapshot = loop.telemetry.arrays(), loop.snapshot()
+    np.testing.assert_array_equal(snapshot.wrench, logged["wrench"][-1])
+    np.testing.assert_array_equal(snapshot.reference_pose, logged["x_d"][-1])
+    np.testing.assert_array_equal(snapshot.tcp_pose, logged["x"][-1])
+    assert snapshot.wrench[2] == 6.0 and snapshot.reference_pose[0] > HOME[0]
+    driver.plant.external_wrench = lambda pose: np.array([np.nan, 0, 0, 0, 0, 0])
+    loop.run_ticks(1)
+    assert np.isnan(loop.snapshot().wrench).all()
+
+
 def test_reference_that_cannot_be_sampled_rests_instead_of_raising():
     loop, driver = make_loop("spline")
     for _ in range(30):  # 30 control points pushed at once: the spline outruns the clock
