@@ -35,6 +35,28 @@ def test_the_exit_hook_stops_a_connected_ur_and_saves_its_open_episode(fake_ur, 
         assert len(log["t"]) > 0
 
 
+def test_a_forked_child_leaves_the_parents_robot_alone(fake_ur, tmp_path):
+    """LeRobot's dataset writer forks a process pool while a robot is connected: at the child's
+    exit the hook must not disconnect the child's copy of the robot (it hung there)."""
+    robot = rtde_robot(fake_ur, tmp_path, control_process=False)
+    robot.connect()
+    try:
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: what its exit hook would disconnect
+            os.close(read)
+            os.write(write, str(len(list(exit_safety._connected))).encode())
+            os._exit(0)
+        os.close(write)
+        in_child = os.read(read, 16).decode()
+        os.close(read)
+        os.waitpid(pid, 0)
+        assert in_child == "0"
+        assert list(exit_safety._connected) == [robot]  # the parent still stops it at exit
+    finally:
+        robot.disconnect()
+
+
 def test_a_disconnected_robot_is_left_alone(fake_ur, tmp_path):
     robot = rtde_robot(fake_ur, tmp_path)
     robot.connect()

@@ -18,12 +18,17 @@ reverse order of registration, and this one registers after ``concurrent.futures
 and before the interpreter clears modules; ``atexit`` would run after the renderer threads are gone.
 A process killed by a signal (SIGKILL, or SIGTERM without a handler) runs no hook: on a UR the
 controller's watchdog stops the robot then.
+
+A forked child forgets the robots (``os.register_at_fork``): it holds copies of them, not their
+connections. Without that, a child of LeRobot's dataset writer (a fork-context process pool in
+``save_episode``) "disconnected" the parent's simulated robot at its own exit and hung there.
 """
 
 from __future__ import annotations
 
 import atexit
 import logging
+import os
 import threading
 import weakref
 
@@ -32,6 +37,16 @@ logger = logging.getLogger(__name__)
 _connected: weakref.WeakSet = weakref.WeakSet()
 _lock = threading.Lock()
 _registered = False
+
+
+def _forget_in_child() -> None:
+    """A forked child's copies of the robots are not its to disconnect (nor is the parent's lock)."""
+    global _connected, _lock
+    _connected = weakref.WeakSet()
+    _lock = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_in_child)
 
 
 def stop_at_exit(robot) -> None:
