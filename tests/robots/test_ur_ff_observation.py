@@ -36,7 +36,7 @@ def test_defaults_observe_what_they_did():
         False,
         "base",
     )
-    assert list(UrFf(config)._state_ft) == [*POSE_KEYS, GRIPPER_KEY]
+    assert list(UrFf(config).state.keys) == [*POSE_KEYS, GRIPPER_KEY]
 
 
 def test_feature_names_carry_their_units():

@@ -30,12 +30,8 @@ rad; in spline mode a B-spline control point) and the gripper in [0, 1]. Validat
   curve stays C2 and follows the latest pose; a warning says so once per burst (until the actions
   pause and the reference restarts).
 
-Observations (``observation.state``): the measured TCP pose (``x.pos .. rz.pos``) and gripper, and
-on request, all from the control loop's latest tick (:meth:`ControlLoop.snapshot`): the measured
-twist (``observe_twist``), the conditioned wrench (``observe_wrench``: ``fx.N .. tz.Nm``), the
-reference pose ``x_d`` (``observe_reference``: ``x_d.pos .. rz_d.pos``); in simulation the cube's
-pose (``sim_environment_state``, in the base or the hole's frame: ``sim_environment_frame``). An
-entry that is not finite raises ``ValueError``: it never reaches a dataset.
+Observations (``observation.state``): the measured TCP pose and gripper, and what the config asks
+for (:mod:`lerobot_ff.robots.ur_ff.observation`), all from the control loop's latest tick.
 
 Stream mode: a teleoperator in the same process calls :meth:`UrFf.feed_stream` at its own rate;
 ``send_action`` then only sets the gripper.
@@ -50,35 +46,23 @@ stock lerobot-record writes each episode's log into ``<dataset root>/meta/ff_tel
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
 
-import numpy as np
 from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 from lerobot.utils.errors import DeviceNotConnectedError
 
 from lerobot_ff import rendezvous
-from lerobot_ff.contracts import (
-    ENVIRONMENT_STATE_KEYS,
-    GRIPPER_KEY,
-    HOLE_FRAME_STATE_KEYS,
-    POSE_KEYS,
-    REFERENCE_KEYS,
-    VELOCITY_KEYS,
-    WRENCH_KEYS,
-    check_pose,
-    real_number,
-)
-from lerobot_ff.trajectory.so3 import RotvecUnwrapper, closest_rotvec
+from lerobot_ff.contracts import GRIPPER_KEY, POSE_KEYS, check_pose, real_number
 
 from . import dataset_hooks, exit_safety
 from .actions import parse_action
 from .backends import make_backend
 from .config_ur_ff import UrFfConfig, safety_limits
 from .control_process import ProcessStack
+from .observation import StateObserver
 from .policy_guard import PolicyGuard
 from .stack import ControlStack
 from .targets import ReferenceTargets
@@ -101,32 +85,13 @@ class UrFf(Robot):
         self.policy_guard = PolicyGuard(config)  # refuses a policy trained for another controller
         self.targets = ReferenceTargets(self.limits, config.action_fps, logger, name=str(self))
         self.stack: ControlStack | ProcessStack | None = None  # while connected
-        self._observed_rotvec = RotvecUnwrapper()  # observations stay continuous through |r| = pi
-        self._cube_rotvec = RotvecUnwrapper()  # likewise the cube's (sim_environment_state)
+        self.state = StateObserver(config)  # observation.state's entries
 
     # --- features and the stack's parts ----------------------------------------------------
 
-    @property
-    def _state_ft(self) -> dict[str, type]:
-        keys = [
-            *POSE_KEYS,
-            GRIPPER_KEY,
-            *(VELOCITY_KEYS if self.config.observe_twist else ()),
-            *(WRENCH_KEYS if self.config.observe_wrench else ()),
-            *(REFERENCE_KEYS if self.config.observe_reference else ()),
-            *(self._environment_keys if self.config.sim_environment_state else ()),
-        ]
-        return dict.fromkeys(keys, float)
-
-    @property
-    def _environment_keys(self) -> tuple[str, ...]:
-        return (
-            HOLE_FRAME_STATE_KEYS if self.config.sim_environment_frame == "hole" else ENVIRONMENT_STATE_KEYS
-        )
-
     @cached_property
     def observation_features(self) -> dict[str, type | tuple]:
-        return {**self._state_ft, **self.backend.camera_features()}
+        return {**dict.fromkeys(self.state.keys, float), **self.backend.camera_features()}
 
     @cached_property
     def action_features(self) -> dict[str, type]:
@@ -161,8 +126,7 @@ class UrFf(Robot):
         dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs (refuses another LeRobot)
         self.policy_guard.check_remote()  # a policy on a policy server is named before the robot connects
         self._failure = None
-        self._observed_rotvec.reset()
-        self._cube_rotvec.reset()
+        self.state.reset()
         self.targets.reset()
         if self.config.runs_control_process:
             stack = ProcessStack(self.config, self.limits, self.backend, name=f"{self}-control")
@@ -219,35 +183,7 @@ class UrFf(Robot):
     def get_observation(self) -> dict:
         self.stack.check()
         self.episodes.observed(self.driver.now())
-        measured = self.loop.snapshot()
-        pose, reference = measured.tcp_pose, measured.reference_pose
-        state = [(POSE_KEYS, pose), ((GRIPPER_KEY,), np.array([measured.gripper_position]))]
-        if self.config.observe_twist:
-            state.append((VELOCITY_KEYS, measured.tcp_twist))
-        if self.config.observe_wrench:
-            state.append((WRENCH_KEYS, measured.wrench))
-        if self.config.observe_reference:
-            state.append((REFERENCE_KEYS, reference))
-        cube = None
-        if self.config.sim_environment_state:
-            hole = self.config.sim_environment_frame == "hole"
-            cube = self.driver.cube_pose_in_hole() if hole else self.driver.cube_pose()
-            state.append((self._environment_keys, cube))
-        unusable = [
-            key
-            for keys, values in state
-            for key, value in zip(keys, values, strict=True)
-            if not math.isfinite(value)
-        ]
-        if unusable:  # the loop rests on such a tick (NONFINITE); a dataset must not store it silently
-            raise ValueError(f"{self}: observation entries {unusable} are not finite")
-        pose[3:] = self._observed_rotvec(pose[3:])  # continuous through |r| = pi
-        reference[3:] = closest_rotvec(reference[3:], pose[3:])  # the pose's branch: x_d - x small
-        if cube is not None:
-            cube[3:] = self._cube_rotvec(cube[3:])
-        observation = {}
-        for keys, values in state:
-            observation.update(zip(keys, values.tolist(), strict=True))
+        observation = self.state.observe(self.loop.snapshot(), self.driver, str(self))
         observation.update(self.backend.images(self.driver))
         return observation
 
