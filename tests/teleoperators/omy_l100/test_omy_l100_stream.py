@@ -149,8 +149,16 @@ def test_lerobot_teleop_loop_drives_ur_ff(monkeypatch, tmp_path, arm, fake_ur, r
         monkeypatch, tmp_path, arm, calibration_robot_pose=START_POSE, stream_rate_hz=500.0
     )
     leader = OmyL100(config)
-    fake_ur.serve()  # ur_ff's default control process commands it from a forked child
-    robot = UrFf(UrFfConfig(robot_ip=fake_ur.hostname, reference_mode=reference_mode, action_fps=30.0))
+    # The loop in this process: what is tested is LeRobot's teleop loop and the leader's link to the
+    # robot. Through the control process (rtde's default) the 500 Hz samples make two round trips
+    # each; on the 2-core machine under the suite's load that run missed the target twice (0 and
+    # 8 mm of 87 mm moved), as the in-thread run did at load 10. The stream through the control
+    # process is tested in tests/robots/test_ur_ff_robot.py (``[process]``).
+    robot = UrFf(
+        UrFfConfig(
+            robot_ip=fake_ur.hostname, reference_mode=reference_mode, action_fps=30.0, control_process=False
+        )
+    )
     fed = []
     if reference_mode == "stream":
         feed = robot.feed_stream
