@@ -125,7 +125,6 @@ class UrFf(Robot):
     def connect(self, calibrate: bool = True) -> None:
         dataset_hooks.install()  # a LeRobotDataset's episodes delimit the logs (refuses another LeRobot)
         self.policy_guard.check_remote()  # a policy on a policy server is named before the robot connects
-        self._failure = None
         self.state.reset()
         self.targets.reset()
         if self.config.runs_control_process:
