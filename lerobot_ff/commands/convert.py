@@ -6,7 +6,12 @@ import argparse
 from pathlib import Path
 
 from lerobot_ff.datasets.attach import add_telemetry_from_argument
-from lerobot_ff.datasets.defaults import DEFAULT_SMOOTHING, TELEMETRY_MISMATCH_CHOICES, TELEMETRY_SMOOTHING
+from lerobot_ff.datasets.defaults import (
+    DEFAULT_SMOOTHING,
+    FIT_ON_CHOICES,
+    TELEMETRY_MISMATCH_CHOICES,
+    TELEMETRY_SMOOTHING,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,5 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="an episode whose log is missing (ur_ff recordings) or belongs to another episode: 'error' "
         "(default) refuses the conversion, 'actions' fits that episode on its frame-rate actions and "
         "records why in the provenance",
+    )
+    parser.add_argument(
+        "--fit-on",
+        choices=FIT_ON_CHOICES,
+        default="telemetry",
+        help="'telemetry' (default): each episode on its control-rate log where it has one; 'actions': "
+        "every episode on its frame-rate actions, no log read (for recordings whose logged reference "
+        "is not the recorded action, e.g. DART noise injection)",
     )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing output folder")

@@ -7,7 +7,9 @@ in ``--telemetry-from`` folders: :mod:`lerobot_ff.datasets.log_match`) when ther
 on the frame-rate actions with a small second-difference penalty. A log is used only once it is
 shown to be the episode's; a log that is not, or a missing log of a ``ur_ff`` recording, is an
 error unless ``--telemetry-mismatch=actions`` (then that episode is fitted on its actions and the
-provenance says why). Observations, videos
+provenance says why). ``--fit-on=actions`` fits every episode on its actions and reads no log: for
+a recording whose logged reference is what the robot executed, not what was recorded (the study's
+DART demonstrations). Observations, videos
 and images are copied without re-encoding; only the action column and its statistics change, and
 the provenance goes to ``meta/lerobot_ff.json`` (:func:`read_provenance`).
 Everything is validated before anything is written; the source is never modified.
@@ -23,14 +25,14 @@ from lerobot.utils.constants import HF_LEROBOT_HOME
 from tqdm import tqdm
 
 from lerobot_ff.contracts import POSE_KEYS
-from lerobot_ff.datasets.defaults import DEFAULT_SMOOTHING, TELEMETRY_MISMATCH_CHOICES
+from lerobot_ff.datasets.defaults import DEFAULT_SMOOTHING, FIT_ON_CHOICES, TELEMETRY_MISMATCH_CHOICES
 from lerobot_ff.datasets.episode_fit import (
     LOOKAHEAD,
     MIN_FRAMES,
     fit_episode,
 )
 from lerobot_ff.datasets.errors import DatasetConversionError
-from lerobot_ff.datasets.log_match import EpisodeLogs
+from lerobot_ff.datasets.log_match import EpisodeLogs, LogMatch
 from lerobot_ff.datasets.provenance import read_provenance
 from lerobot_ff.datasets.source import load_source
 
@@ -48,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
             overwrite=args.overwrite,
             telemetry_from=args.telemetry_from,
             telemetry_mismatch=args.telemetry_mismatch,
+            fit_on=args.fit_on,
         )
     except DatasetConversionError as error:
         print(f"lerobot-ff convert: {error}")
@@ -79,6 +82,7 @@ def convert_dataset(
     overwrite: bool = False,
     telemetry_from: list[str | Path] = (),
     telemetry_mismatch: str = "error",
+    fit_on: str = "telemetry",
 ) -> dict:
     """Convert the dataset ``repo_id`` at ``root`` into the spline action space at ``output_root``.
 
@@ -93,7 +97,8 @@ def convert_dataset(
             output that exists (without ``overwrite``) or overlaps the source, ``smoothing`` not
             finite and > 0; and (unless ``telemetry_mismatch="actions"``) an episode whose log is
             another episode's, or a ``ur_ff`` recording's episode without a log (``telemetry_from``
-            is searched too).
+            is searched too); ``fit_on`` not one of ``FIT_ON_CHOICES`` (``"actions"``: no log is
+            read, every episode is fitted on its frame-rate actions).
     """
     # Here, not at the top: the writer's LeRobot dataset modules (pyarrow, HF datasets, video codecs)
     # cost 3.8 s of import (measured with -X importtime after `import lerobot_ff`), and every
@@ -117,6 +122,8 @@ def convert_dataset(
         raise DatasetConversionError(
             f"telemetry_mismatch must be one of {TELEMETRY_MISMATCH_CHOICES}, got {telemetry_mismatch!r}"
         )
+    if fit_on not in FIT_ON_CHOICES:
+        raise DatasetConversionError(f"fit_on must be one of {FIT_ON_CHOICES}, got {fit_on!r}")
     _check_paths(root, output_root, overwrite)
     source = load_source(root, MIN_FRAMES)
     try:  # how ur_ff recorded the source: kept beside the new action space
@@ -129,7 +136,7 @@ def convert_dataset(
     fits, found, problems = {}, {}, []
     for episode in tqdm(source.episodes, desc="Fitting splines", unit="episode"):
         try:
-            found[episode.index] = logs.find(episode)
+            found[episode.index] = logs.find(episode) if fit_on == "telemetry" else LogMatch()
             if found[episode.index].refused and telemetry_mismatch == "error":
                 problems.append(f"episode {episode.index}: {found[episode.index].refused}")
                 continue

@@ -9,3 +9,6 @@ TELEMETRY_SMOOTHING = 1e-6
 """Penalty for fits on the control-rate log: negligible bias, keeps gaps in the log solvable."""
 TELEMETRY_MISMATCH_CHOICES = ("error", "actions")
 """What a missing or foreign log does: refuse the conversion, or fit that episode on its actions."""
+FIT_ON_CHOICES = ("telemetry", "actions")
+"""What every episode is fitted on: its control-rate log where it has one, or its frame-rate actions
+(a recording whose executed reference is not the recorded action, e.g. DART noise injection)."""

@@ -83,6 +83,21 @@ def test_refused_episodes_can_be_fitted_on_their_actions_and_the_provenance_says
         assert "is not this episode's control-rate log" in episodes[index]["telemetry_refused"]
 
 
+def test_fit_on_actions_reads_no_log_even_where_the_episodes_own_logs_match(make_dataset, tmp_path):
+    """DART recordings log the executed reference, not the recorded action: the labels must come
+    from the actions although every log is the episode's own."""
+    root, _ = two_episodes(make_dataset)
+    convert_dataset(REPO_ID, root, tmp_path / "out", fit_on="actions")
+    provenance = read_provenance(tmp_path / "out")
+    assert provenance["fit_source"] == "actions"
+    for index in ("0", "1"):
+        assert provenance["episodes"][index]["fit_source"] == "actions"
+        assert "telemetry_log" not in provenance["episodes"][index]
+    with pytest.raises(DatasetConversionError, match="fit_on must be one of"):
+        convert_dataset(REPO_ID, root, tmp_path / "other", fit_on="reference")
+    assert not (tmp_path / "other").exists()
+
+
 def test_logs_are_found_by_content_in_the_dataset_an_edit_started_from(make_dataset, tmp_path):
     """An edited dataset (here: the old episode 1 alone, now episode 0) without logs finds its own."""
     source, actions = two_episodes(make_dataset)

@@ -75,8 +75,15 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
     for name in RECORDED:
         split_environment_state(folder / f"{name}_raw", roots[name], config.environment_keys())
         shutil.rmtree(folder / f"{name}_raw")
+    # With DART noise the log holds the executed (perturbed) reference, not the operator's action
+    # that the dataset records: the spline labels are then fitted on the actions themselves.
+    dart = float((config.operator or {}).get("dart_noise_m", 0.0)) > 0.0
     convert_dataset(
-        repo_id(RECORDED[1]), roots[RECORDED[1]], roots["spline"], output_repo_id=repo_id("spline")
+        repo_id(RECORDED[1]),
+        roots[RECORDED[1]],
+        roots["spline"],
+        output_repo_id=repo_id("spline"),
+        fit_on="actions" if dart else "telemetry",
     )
     mark_done(folder, settings)
     return roots, False
