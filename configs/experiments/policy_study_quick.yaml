@@ -23,5 +23,6 @@ steps: 5
 batch_size: 4
 trials: 2
 timeout_s: 2
-workers: 1
+workers: 1          # recordings and rollouts in this process: spawning workers costs more here
+train_workers: 3    # the three tiny lerobot-train runs at once (each is mostly its start)
 cache_dir: outputs/policy_study_quick/cache

@@ -390,7 +390,14 @@ def test_the_quick_preset_runs_the_pipeline_end_to_end_and_caches_its_stages(qui
     ]
     assert norm_maps and all(norm_map.get("ENV") == "MEAN_STD" for norm_map in norm_maps), norm_maps
 
-    second = run_study_command(tmp_path, "second")
+    # the re-run in this process (the Hydra app's start is checked above): the suite pays no second start
+    config = compose_study(
+        "policy_study_quick",
+        f"cache_dir={tmp_path / 'cache'}",
+        "progress=false",
+        output_dir=str(tmp_path / "second"),
+    )
+    second, _ = run_study(config)
     assert second["run"]["datasets_from_cache"] and second["run"]["policies_trained"] == []
     assert [e["seed"] for e in second["episodes"]] == [e["seed"] for e in first["episodes"]]
 

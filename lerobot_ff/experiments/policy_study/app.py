@@ -49,6 +49,7 @@ def run_study(config: PolicyStudyConfig) -> tuple[dict, dict[str, Path]]:
         "datasets": {name: str(root) for name, root in roots.items()},
         "policies": {name: str(path) for name, path in models.items()},
         "workers": config.workers,
+        "train_workers": config.train_workers,
         "load_average": list(os.getloadavg()),
     }
     document = results_document(

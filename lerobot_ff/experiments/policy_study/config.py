@@ -88,6 +88,10 @@ class PolicyStudyConfig:
     first_seed: int = 0  # rollout scene seeds first_seed .. first_seed + trials - 1
     timeout_s: float = 20.0
     workers: int = 2  # processes for the recordings and the rollouts
+    # lerobot-train processes at a time (None: ``workers``). Apart because a training is a process
+    # anyway while a recording or rollout worker is spawned and imports LeRobot: with a few tiny
+    # jobs (the quick preset) parallel trainings pay and parallel rollouts cost.
+    train_workers: int | None = None
     build_missing: bool = True  # record and train what the cache lacks (the probe preset: refuse to)
     # where
     cache_dir: str = "outputs/policy_study/cache"
@@ -100,7 +104,17 @@ class PolicyStudyConfig:
             raise ValueError(f"rows must be a non-empty list of {list(ROWS)}, got {self.rows}")
         if BASELINE not in self.rows:
             raise ValueError(f"rows must include the baseline {BASELINE!r}: every test is against it")
-        for name in ("demonstrations", "trials", "steps", "batch_size", "workers", "torch_threads"):
+        if self.train_workers is None:
+            self.train_workers = self.workers
+        for name in (
+            "demonstrations",
+            "trials",
+            "steps",
+            "batch_size",
+            "workers",
+            "train_workers",
+            "torch_threads",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         demo_seeds = range(self.demo_first_seed, self.demo_first_seed + self.demo_candidates)
@@ -156,6 +170,7 @@ class PolicyStudyConfig:
             "output_dir",
             "progress",
             "workers",
+            "train_workers",
             "torch_threads",
             "build_missing",
             *OBSERVATION_DEFAULTS,

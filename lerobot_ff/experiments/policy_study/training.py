@@ -70,7 +70,7 @@ def trainings(
     config: PolicyStudyConfig, roots: dict[str, Path], log_dir: Path
 ) -> tuple[dict[str, Path], list]:
     """``dataset -> pretrained_model`` folder of the three policies, trained unless cached (up to
-    ``workers`` lerobot-train processes at a time, ``torch_threads`` threads each); and the
+    ``train_workers`` lerobot-train processes at a time, ``torch_threads`` threads each); and the
     datasets trained in this run."""
     from tqdm import tqdm
 
@@ -92,7 +92,7 @@ def trainings(
     running: list[tuple[subprocess.Popen, str, Path, dict, Path]] = []
     with bar:
         while pending or running:
-            while pending and len(running) < config.workers:
+            while pending and len(running) < config.train_workers:
                 dataset, folder, settings = pending.pop(0)
                 if folder.exists():
                     shutil.rmtree(folder)
