@@ -22,6 +22,9 @@ When does the client get a chunk? Two servers:
 - ``overlap``: a server that infers every observation the client sends once its queue is at or
   under ``chunk_size_threshold`` (what the client intends; with a state of larger numbers, or a
   patched filter): the new chunk overlaps the rest of the queue and the aggregate function blends.
+
+``lerobot-ff bench async-seams-grpc`` (:mod:`lerobot_ff.benchmarks.async_grpc`) measures the same
+through the stock server and client over gRPC and the stock ``lerobot-rollout``, in real time.
 """
 
 from __future__ import annotations
@@ -131,27 +134,27 @@ def engines(quick: bool = False) -> dict[str, object]:
     return made
 
 
-def main(output: str, quick: bool = False) -> int:
-    duration = 8.0 if quick else DURATION_S
-    seeds = (0,) if quick else (0, 1)
-    rows = []
-    for mode in seams.MODES:
-        for engine_name, make in engines(quick).items():
-            runs = [seams.run_one(engine_name, mode, seed, duration, engine=make()) for seed in seeds]
-            row = {"engine": engine_name, "mode": mode, "seeds": len(seeds)}
-            row["seams"] = sum(r["seams"] for r in runs)
-            row["empty_queue_periods"] = sum(r["empty_queue_periods"] for r in runs)
-            row["tracking_error_max_m"] = max(r["tracking_error_max_m"] for r in runs)
-            for quantity, unit in seams.QUANTITIES:
-                for where in ("seam", "inside"):
-                    values = np.concatenate([r[f"{quantity}_jumps_{where}"] for r in runs])
-                    row[f"{quantity}_jump_{where}_max_{unit}"] = float(values.max()) if len(values) else 0.0
-                    row[f"{quantity}_jump_{where}_p90_{unit}"] = (
-                        float(np.percentile(values, 90)) if len(values) else 0.0
-                    )
-            rows.append(row)
+def summarise(engine_name: str, mode: str, runs: list[dict]) -> dict:
+    """One table row of ``runs`` (:func:`seams.period_statistics` dicts with ``empty_queue_periods``)
+    of one engine and mode: seams, periods without an action, worst tracking error, and per
+    quantity the max and p90 of the per-period jumps at seams and inside chunks."""
+    row = {"engine": engine_name, "mode": mode, "seeds": len(runs)}
+    row["seams"] = sum(r["seams"] for r in runs)
+    row["empty_queue_periods"] = sum(r["empty_queue_periods"] for r in runs)
+    row["tracking_error_max_m"] = max(r["tracking_error_max_m"] for r in runs)
+    for quantity, unit in seams.QUANTITIES:
+        for where in ("seam", "inside"):
+            values = np.concatenate([r[f"{quantity}_jumps_{where}"] for r in runs])
+            row[f"{quantity}_jump_{where}_max_{unit}"] = float(values.max()) if len(values) else 0.0
+            row[f"{quantity}_jump_{where}_p90_{unit}"] = (
+                float(np.percentile(values, 90)) if len(values) else 0.0
+            )
+    return row
+
+
+def print_table(rows: list[dict], what: str) -> None:
     print(
-        "tick-to-tick jump (linear part) of the simulated ur_ff's reference at chunk changes (seam) and "
+        f"tick-to-tick jump (linear part) of {what} ur_ff's reference at chunk changes (seam) and "
         "inside chunks, max / p90 over action periods: v m/s, a m/s^2; measured TCP v m/s"
     )
     print(
@@ -174,6 +177,11 @@ def main(output: str, quick: bool = False) -> int:
             + " ".join(f"{c:>15}" for c in cells)
             + f" {r['empty_queue_periods']:>6} {r['tracking_error_max_m'] * 1e3:>8.2f}"
         )
+
+
+def seam_metrics(rows: list[dict]) -> dict[str, float]:
+    """The JSON ``metrics``: every jump of every row, and each engine's worst seam jumps over the
+    ``sync`` row's of its mode."""
     metrics = {
         f"{r['mode']}/{r['engine']}/{k}": v
         for r in rows
@@ -181,14 +189,27 @@ def main(output: str, quick: bool = False) -> int:
         if k.endswith(("_mps", "_mps2"))
     }
     for mode in seams.MODES:
-        sync = next(r for r in rows if r["mode"] == mode and r["engine"] == "sync")
+        sync = next((r for r in rows if r["mode"] == mode and r["engine"] == "sync"), None)
         for r in rows:
-            if r["mode"] == mode and r["engine"] != "sync":
+            if sync is not None and r["mode"] == mode and r["engine"] != "sync":
                 for quantity, unit in (("velocity", "mps"), ("acceleration", "mps2")):
                     key = f"{quantity}_jump_seam_max_{unit}"
                     metrics[f"{mode}/{r['engine']}/{quantity}_jump_seam_ratio_over_sync"] = r[key] / max(
                         sync[key], 1e-12
                     )
+    return metrics
+
+
+def main(output: str, quick: bool = False) -> int:
+    duration = 8.0 if quick else DURATION_S
+    seeds = (0,) if quick else (0, 1)
+    rows = []
+    for mode in seams.MODES:
+        for engine_name, make in engines(quick).items():
+            runs = [seams.run_one(engine_name, mode, seed, duration, engine=make()) for seed in seeds]
+            rows.append(summarise(engine_name, mode, runs))
+    print_table(rows, "the lock-step simulated")
+    metrics = seam_metrics(rows)
     settings = {
         "fps": seams.FPS,
         "control_hz": seams.CONTROL_HZ,

@@ -9,6 +9,7 @@ BENCHMARKS: dict[str, str] = {
     "cli": "lerobot_ff.benchmarks.startup",
     "async": "lerobot_ff.benchmarks.async_hop",
     "async-seams": "lerobot_ff.benchmarks.async_seams",
+    "async-seams-grpc": "lerobot_ff.benchmarks.async_grpc",
     "control": "lerobot_ff.benchmarks.control",
     "fit": "lerobot_ff.benchmarks.fit",
     "fuzz": "lerobot_ff.benchmarks.fuzz",
@@ -27,6 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="control only: also run the 500 Hz loop beside a policy (ACT on the CPU) and camera rendering",
     )
+    parser.add_argument(
+        "--checkpoint",
+        help="async-seams-grpc only: the ACT (a pretrained_model folder for ur_ff) to serve instead of the "
+        "benchmark's random-weight one",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,4 +42,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"lerobot-ff bench {args.name}: --load is an option of `bench control` only")
             return 2
         options["load"] = True
+    if getattr(args, "checkpoint", None):
+        if args.name != "async-seams-grpc":
+            print(f"lerobot-ff bench {args.name}: --checkpoint is an option of `bench async-seams-grpc` only")
+            return 2
+        options["checkpoint"] = args.checkpoint
     return int(importlib.import_module(BENCHMARKS[args.name]).main(output=args.output, **options) or 0)

@@ -269,15 +269,36 @@ def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURA
         rows = robot.loop.swap_telemetry(TelemetryLog()).arrays()
     finally:
         robot.disconnect()
+    return {
+        "engine": engine_name,
+        "mode": mode,
+        "empty_queue_periods": executed_none,
+        "held_actions": int(getattr(engine.queue, "held", 0)),
+        "home": home,
+        **period_statistics(rows, starts, np.array(chunk_of)),
+    }
+
+
+def period_statistics(
+    rows: dict[str, np.ndarray], starts: np.ndarray, chunk_of: np.ndarray, fps: float = FPS
+) -> dict:
+    """The seams and per-period jumps of a control log ``rows`` (``t`` s on the clock of ``starts``)
+    cut into action periods: ``starts`` (P,) s, each period's first tick (the ticks before the first
+    period are not counted, a tick counts in the last period it is at or after); ``chunk_of`` (P,)
+    the chunk the period's executed action came from (1 the first, -1 none executed). A seam is the
+    first period of a chunk after the first one; the :data:`SEAM_PERIODS` from it are seam periods,
+    the others inside ones, the :data:`STARTUP_S` from the first executed action neither."""
+    periods = len(starts)
+    counted = rows["t"] >= starts[0]
+    rows = {name: values[counted] for name, values in rows.items()}
     period_of = np.searchsorted(starts, rows["t"], side="right") - 1
     ticks = np.bincount(period_of, minlength=periods)
     v_jump = tick_jumps(rows["xd_d"][:, :3], period_of, periods)
     a_jump = tick_jumps(rows["xdd_d"][:, :3], period_of, periods)
     tcp_jump = tick_jumps(rows["xd"][:, :3], period_of, periods)
-    chunk_of = np.array(chunk_of)
     # The start-up (STARTUP_S from the first executed action: the step from rest onto the first chunk,
     # the four spline segments it shapes, the admittance's transient) is neither seam nor inside.
-    settled_from = int(np.flatnonzero(chunk_of >= 1)[0]) + round(STARTUP_S * FPS)
+    settled_from = int(np.flatnonzero(chunk_of >= 1)[0]) + round(STARTUP_S * fps)
     first = np.flatnonzero((chunk_of[1:] != chunk_of[:-1]) & (chunk_of[1:] > 1)) + 1  # seams (not the start)
     seam = np.zeros(periods, dtype=bool)
     for f in first:
@@ -289,14 +310,9 @@ def run_one(engine_name: str, mode: str, seed: int = 0, duration_s: float = DURA
     settled = period_of >= settled_from
     tracking_error = np.linalg.norm(rows["x_d"][settled, :3] - rows["x"][settled, :3], axis=1)
     return {
-        "engine": engine_name,
-        "mode": mode,
         "seams": int(len(first)),
-        "empty_queue_periods": executed_none,
-        "held_actions": int(getattr(engine.queue, "held", 0)),
-        "home": home,
         "ticks_per_period": (int(ticks.min()), int(ticks.max())),
-        "tracking_error_max_m": float(tracking_error.max()),
+        "tracking_error_max_m": float(tracking_error.max()) if settled.any() else 0.0,
         "stale_ticks": int(np.count_nonzero(rows["limit_flags"][settled] & Limit.STALE)),
         "ticks_after_start": int(np.count_nonzero(settled)),
         "limited_ticks": int(np.count_nonzero(rows["limit_flags"][settled] & SHAPING_LIMITS)),

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from lerobot_ff.benchmarks.async_grpc import action_periods
 from lerobot_ff.benchmarks.async_seams import QUICK_AGGREGATES, SERVERS
 from lerobot_ff.benchmarks.seams import MODES
 from lerobot_ff.cli import main
@@ -32,6 +33,21 @@ def test_quick_async_seams_measures_each_aggregate_function(tmp_path):
     for engine in engines:
         assert rows["finite_difference", engine]["acceleration_jump_seam_max_mps2"] == 0.0
     assert "spline/overlap/conservative/velocity_jump_seam_ratio_over_sync" in report["metrics"]
+
+
+def test_a_wait_between_two_actions_holds_empty_periods():
+    """bench async-seams-grpc's periods: one per action; a wait of more than 1.5 periods holds empty
+    ones of 1 / fps (the real-transport runs are in tests/e2e/test_e2e_async.py)."""
+    fps = 15.0
+    times = np.array([0.0, 1.0, 2.0, 5.2, 6.6, 8.0]) / fps  # a wait of 3.2 periods, then 1.4 and 1.4
+    starts, chunks, empty = action_periods(times, np.array([1, 1, 1, 2, 2, 2]), fps)
+    np.testing.assert_allclose(starts * fps, [0, 1, 2, 3, 4, 5.2, 6.6, 8])
+    assert chunks.tolist() == [1, 1, 1, -1, -1, 2, 2, 2] and empty == 2
+
+
+def test_the_checkpoint_option_belongs_to_the_real_transport_bench(tmp_path, capsys):
+    assert main(["bench", "seams", "--checkpoint", str(tmp_path), "--output", str(tmp_path / "x.json")]) == 2
+    assert "--checkpoint is an option of `bench async-seams-grpc` only" in capsys.readouterr().out
 
 
 @pytest.mark.slow

@@ -3,7 +3,8 @@
 ``RobotClient`` in this process (tests/helpers/async_inference.py), the robot on MuJoCo in real time,
 in position, finite-difference and spline mode; a server that disappears mid-run and chunks the
 robot must not execute stop the robot with the cause named; the stock ``robot_client`` command that
-gives up on its server leaves the robot disconnected and exits with status 0.
+gives up on its server leaves the robot disconnected and exits with status 0; ``bench
+async-seams-grpc``'s measurement of the reference jumps at chunk changes, in a quick form.
 
 One server and its checkpoints are shared by the module; a second server is the one that disappears.
 """
@@ -133,6 +134,37 @@ def test_the_stock_client_and_server_drive_ur_ff(servers, checkpoints, client_mo
     np.testing.assert_allclose(log["x_d"][-1, :3], executed[-1, :3], atol=1e-4)
     feedforward = np.abs(log["xd_d"][:, :3]).max()  # m/s
     assert feedforward == 0.0 if mode == "position" else feedforward > 1e-4
+
+
+def test_the_real_transport_measures_smaller_seam_jumps_in_spline_mode(
+    servers, checkpoints, client_module, tmp_path
+):
+    """``bench async-seams-grpc`` in a quick form: the stock client behind the shared server in both
+    modes and the same tiny ACT through lerobot-rollout's sync engine, measured from the telemetry."""
+    from lerobot_ff.benchmarks.async_grpc import client_run, rollout_run
+
+    model = checkpoints["ur_ff"]
+    runs = {
+        mode: client_run(
+            servers["shared"].address,
+            model,
+            mode,
+            RECOMMENDED_AGGREGATE[mode],
+            RUN_S,
+            tmp_path,
+            client_module,
+        )
+        for mode in ("finite_difference", "spline")
+    }
+    runs["sync"] = rollout_run(model, "finite_difference", RUN_S, tmp_path)
+    for name, run in runs.items():
+        assert run["chunks"] >= 3 and run["seams"] >= 1, (name, run["chunks"], run["seams"])
+        assert run["actions"] >= 2 * CHUNK, (name, run["actions"])
+        assert len(run["velocity_jumps_inside"]) > 0 and np.isfinite(run["velocity_jumps_seam"]).all()
+    fd, spline = runs["finite_difference"], runs["spline"]
+    # Control points blend into a C2 curve; poses step the finite difference's velocity feedforward.
+    assert spline["velocity_jumps_seam"].max() < 0.5 * fd["velocity_jumps_seam"].max()
+    assert fd["acceleration_jumps_seam"].max() == 0.0 < spline["acceleration_jumps_seam"].max()
 
 
 def test_a_server_that_disappears_stops_the_robot_with_its_cause(
