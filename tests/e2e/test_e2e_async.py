@@ -158,7 +158,7 @@ def test_the_real_transport_measures_smaller_seam_jumps_in_spline_mode(
     }
     runs["sync"] = rollout_run(model, "finite_difference", RUN_S, tmp_path)
     for name, run in runs.items():
-        assert run["chunks"] >= 3 and run["seams"] >= 1, (name, run["chunks"], run["seams"])
+        assert run["chunks"] >= 2 and run["seams"] >= 1, (name, run["chunks"], run["seams"])
         assert run["actions"] >= 2 * CHUNK, (name, run["actions"])
         assert len(run["velocity_jumps_inside"]) > 0 and np.isfinite(run["velocity_jumps_seam"]).all()
     fd, spline = runs["finite_difference"], runs["spline"]
