@@ -259,16 +259,16 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.device.startswith("cuda") and not torch.cuda.is_available():
         raise SystemExit("no CUDA device: this benchmark is for a GPU (--device cpu runs it, very slowly)")
+    from lerobot_ff.preflight import Pi05PreflightError, check_pi05_tokenizer
+
+    try:  # before π0.5's imports (10 s on 2 cores): a missing tokenizer is said at once
+        check_pi05_tokenizer()
+    except Pi05PreflightError as exc:
+        raise SystemExit(str(exc)) from None
     from lerobot.policies.pi05 import PI05Policy
     from lerobot.policies.pi05.processor_pi05 import make_pi05_pre_post_processors
 
     import lerobot_ff  # noqa: F401  (ff_rtc, ur_ff)
-    from lerobot_ff.preflight import Pi05PreflightError, check_pi05_tokenizer
-
-    try:
-        check_pi05_tokenizer()
-    except Pi05PreflightError as exc:
-        raise SystemExit(str(exc)) from None
     config = make_config(args)
     report: dict = {
         "device": args.device,

@@ -34,16 +34,39 @@ print(json.dumps({
 """
 
 
-def _run_fresh(script: str, *args: str) -> str:
+def _start_fresh(script: str, *args: str) -> subprocess.Popen:
     # A fresh interpreter started outside the source tree, as the stock CLIs would run.
-    result = subprocess.run(
-        [sys.executable, "-c", script, *args], capture_output=True, text=True, check=True, cwd="/"
+    return subprocess.Popen(
+        [sys.executable, "-c", script, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd="/",
     )
-    return result.stdout.strip().splitlines()[-1]
 
 
-def test_stock_plugin_discovery_finds_every_type():
-    found = json.loads(_run_fresh(DISCOVERY_SCRIPT))
+def _result(process: subprocess.Popen) -> str:
+    stdout, stderr = process.communicate(timeout=300)
+    assert process.returncode == 0, stderr[-3000:]
+    return stdout.strip().splitlines()[-1]
+
+
+def _run_fresh(script: str, *args: str) -> str:
+    return _result(_start_fresh(script, *args))
+
+
+@pytest.fixture(scope="module")
+def registries_seen() -> dict[str, subprocess.Popen]:
+    """The three interpreters that import LeRobot's registries, started together (each is mostly
+    LeRobot's import, about 9 s): stock discovery, and ``import lerobot_ff`` before each registry."""
+    return {
+        "discovery": _start_fresh(DISCOVERY_SCRIPT),
+        **{first: _start_fresh(REGISTERED_LATER, first) for first in ("lerobot.robots", "lerobot.processor")},
+    }
+
+
+def test_stock_plugin_discovery_finds_every_type(registries_seen):
+    found = json.loads(_result(registries_seen["discovery"]))
     assert found["plugin_loaded"], "register_third_party_plugins() did not import lerobot_ff"
     for kind, names in EXPECTED_TYPES.items():
         for name in names:
@@ -107,8 +130,8 @@ print(json.dumps({
 
 # lerobot.processor first: its import runs lerobot.teleoperators' (and so that hook) midway.
 @pytest.mark.parametrize("first", ["lerobot.robots", "lerobot.processor"])
-def test_import_registers_each_type_once_its_lerobot_registry_is_imported(first):
-    found = json.loads(_run_fresh(REGISTERED_LATER, first))
+def test_import_registers_each_type_once_its_lerobot_registry_is_imported(registries_seen, first):
+    found = json.loads(_result(registries_seen[first]))
     assert found["loaded_by_import"] == []
     for kind, names in EXPECTED_TYPES.items():
         assert set(names) <= set(found[kind]), f"{kind}: {found[kind]}"

@@ -10,6 +10,7 @@ import inspect
 import json
 import logging
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -109,7 +110,8 @@ def test_training_resumed_from_an_old_checkpoint_does_not_write_its_step_again(t
 
 # A process with LeRobot and nothing of lerobot-ff: `-I -S` (no PYTHONPATH, no current directory, no
 # site processing, so no editable finder of the project's .pth), with site-packages alone on sys.path.
-# It loads the policy and its processors as LeRobot's policy_server does, and infers one action.
+# It loads the policy and its processors as LeRobot's policy_server does, and infers one action; then
+# the same with a checkpoint that has the old provenance step (one process: each costs a LeRobot start).
 STOCK_LOAD = r"""
 import importlib.util, json, sys
 sys.path.append(sys.argv[1])
@@ -117,32 +119,48 @@ assert importlib.util.find_spec("lerobot_ff") is None and importlib.util.find_sp
 import torch
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.policies import get_policy_class, make_pre_post_processors
-model = sys.argv[2]
-policy = get_policy_class(PreTrainedConfig.from_pretrained(model).type).from_pretrained(model)
-preprocessor, postprocessor = make_pre_post_processors(
-    policy.config,
-    pretrained_path=model,
-    preprocessor_overrides={
-        "device_processor": {"device": "cpu"},
-        "rename_observations_processor": {"rename_map": {}},
-    },
-    postprocessor_overrides={"device_processor": {"device": "cpu"}},
-)
-batch = {key: torch.zeros(feature.shape) for key, feature in policy.config.input_features.items()}
-with torch.no_grad():
-    action = postprocessor(policy.select_action(preprocessor(batch)))
+def infer(model):
+    policy = get_policy_class(PreTrainedConfig.from_pretrained(model).type).from_pretrained(model)
+    preprocessor, postprocessor = make_pre_post_processors(
+        policy.config,
+        pretrained_path=model,
+        preprocessor_overrides={
+            "device_processor": {"device": "cpu"},
+            "rename_observations_processor": {"rename_map": {}},
+        },
+        postprocessor_overrides={"device_processor": {"device": "cpu"}},
+    )
+    batch = {key: torch.zeros(feature.shape) for key, feature in policy.config.input_features.items()}
+    with torch.no_grad():
+        return postprocessor(policy.select_action(preprocessor(batch)))
+action = infer(sys.argv[2])
+try:  # a checkpoint with the old provenance step: refused here, where the plugin is absent
+    infer(sys.argv[3])
+    refused = None
+except Exception as error:
+    refused = str(error)
 print(json.dumps({
     "action_shape": list(action.shape),
     "finite": bool(torch.isfinite(action).all()),
     "lerobot_ff_imported": any(name.split(".")[0] in ("lerobot_ff", "lerobot_robot_ff") for name in sys.modules),
+    "legacy_refused": refused,
 }))
 """
 
 
-def load_in_stock_lerobot(model) -> subprocess.CompletedProcess:
+def load_in_stock_lerobot(model, legacy) -> subprocess.CompletedProcess:
     env = {"HF_HUB_OFFLINE": "1", "PATH": os.environ.get("PATH", ""), "HOME": os.environ.get("HOME", "/")}
     return subprocess.run(
-        [sys.executable, "-I", "-S", "-c", STOCK_LOAD, sysconfig.get_paths()["purelib"], str(model)],
+        [
+            sys.executable,
+            "-I",
+            "-S",
+            "-c",
+            STOCK_LOAD,
+            sysconfig.get_paths()["purelib"],
+            str(model),
+            str(legacy),
+        ],
         env=env,
         cwd=model,
         capture_output=True,
@@ -153,15 +171,16 @@ def load_in_stock_lerobot(model) -> subprocess.CompletedProcess:
 
 def test_a_fresh_checkpoint_loads_its_policy_and_processors_in_stock_lerobot_alone(tmp_path):
     model = trained_checkpoint(tmp_path, "policy", recorded_sidecar())
-    loaded = load_in_stock_lerobot(model)
+    legacy = tmp_path / "legacy_model"
+    shutil.copytree(model, legacy)
+    legacy_checkpoint(legacy, policy_provenance(tmp_path / "policy_dataset", "local/demos"))
+    loaded = load_in_stock_lerobot(model, legacy)
     assert loaded.returncode == 0, loaded.stderr[-3000:]
     result = json.loads(loaded.stdout.strip().splitlines()[-1])
+    # The same process refuses the checkpoint with the old step: the plugin is really absent there.
+    refused = result.pop("legacy_refused")
+    assert refused is not None and f"Processor step '{STEP_NAME}' not found in registry" in refused, refused
     assert result == {"action_shape": [1, 7], "finite": True, "lerobot_ff_imported": False}
-    # The same process refuses a checkpoint with the old step: the plugin is really absent there.
-    legacy_checkpoint(model, policy_provenance(tmp_path / "policy_dataset", "local/demos"))
-    refused = load_in_stock_lerobot(model)
-    assert refused.returncode != 0
-    assert f"Processor step '{STEP_NAME}' not found in registry" in refused.stderr
 
 
 def test_an_old_checkpoint_with_the_step_still_loads_with_the_plugin_and_is_read(tmp_path):

@@ -32,7 +32,8 @@ TINY = [  # the sizes the tiny checkpoints use, on the CPU in float32
 pytestmark = pytest.mark.slow
 
 
-def run_script(tmp_path: Path, *args: str, hub: Path) -> subprocess.CompletedProcess:
+def run_script(tmp_path: Path, *args: str, hub: Path, shrink: bool = True) -> subprocess.CompletedProcess:
+    """The script in a process of its own, under the tiny π0.5 launcher when ``shrink``."""
     env = {
         **os.environ,
         "HF_HUB_OFFLINE": "1",
@@ -40,7 +41,7 @@ def run_script(tmp_path: Path, *args: str, hub: Path) -> subprocess.CompletedPro
         "HF_HUB_CACHE": str(hub),
         "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])),
     }
-    launcher = [sys.executable, "-m", "tests.helpers.tiny_pi05", "run"]
+    launcher = [sys.executable, "-m", "tests.helpers.tiny_pi05", "run"] if shrink else [sys.executable]
     return subprocess.run(
         [*launcher, str(REPO / "benchmarks" / "gpu_pi05.py"), *args],
         cwd=tmp_path,
@@ -74,6 +75,7 @@ def test_gpu_pi05_script_runs_tiny_on_the_cpu(tmp_path):
 
 def test_gpu_pi05_script_without_the_tokenizer_says_how_to_get_it(tmp_path):
     output = tmp_path / "gpu_pi05.json"
-    proc = run_script(tmp_path, *TINY, "--output", str(output), hub=tmp_path / "empty_hub")
+    # the check comes before any model is built: no shrink needed (it would cost a π0.5 import)
+    proc = run_script(tmp_path, *TINY, "--output", str(output), hub=tmp_path / "empty_hub", shrink=False)
     assert proc.returncode != 0 and not output.exists()
     assert "google/paligemma-3b-pt-224" in proc.stdout and "hf download" in proc.stdout, proc.stdout[-2000:]

@@ -26,7 +26,8 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
     """The three training datasets (``DATASETS`` -> root), recorded unless cached; and whether
     they came from the cache."""
     from lerobot_ff.datasets.convert import convert_dataset
-    from lerobot_ff.datasets.environment_state import split_environment_state
+    from lerobot_ff.datasets.environment_state import STATE_FEATURE, split_environment_state
+    from lerobot_ff.datasets.stats_floor import REFERENCE_STD_FLOOR, WRENCH_STD_FLOOR, floor_std
     from lerobot_ff.experiments.policy_demos import screen_seeds
 
     settings = config.demo_settings()
@@ -72,9 +73,18 @@ def demonstrations(config: PolicyStudyConfig, log_dir: Path) -> tuple[dict[str, 
     (folder / "demonstrations.json").write_text(
         json.dumps(dict(zip(RECORDED, recorded, strict=True)), indent=1)
     )
+    floors = {
+        **(WRENCH_STD_FLOOR if config.observe_wrench else {}),
+        **(REFERENCE_STD_FLOOR if config.observe_reference else {}),
+    }
+    floored = {}
     for name in RECORDED:
         split_environment_state(folder / f"{name}_raw", roots[name], config.environment_keys())
         shutil.rmtree(folder / f"{name}_raw")
+        if floors:  # entries constant in every frame would be 1e8 gains at rollout (stats_floor)
+            floored[name] = floor_std(roots[name], STATE_FEATURE, floors)
+    if floored:
+        (folder / "stats_floor.json").write_text(json.dumps(floored, indent=1))
     # With DART noise the log holds the executed (perturbed) reference, not the operator's action
     # that the dataset records: the spline labels are then fitted on the actions themselves.
     dart = float((config.operator or {}).get("dart_noise_m", 0.0)) > 0.0
