@@ -1,13 +1,16 @@
-"""Many episodes in this process, with a progress bar.
+"""Many episodes with a progress bar, in this process or in a few worker processes of this machine.
 
-Parallel runs are Hydra's business: ``python -m lerobot_ff.experiments.sweep --multirun
-hydra/launcher=joblib`` runs a sweep's shards on several processes (or a Slurm or Ray cluster)
-and ``lerobot-ff report`` merges them (docs/EXPERIMENTS.md).
+Sweeps across processes or machines are Hydra's business: ``python -m lerobot_ff.experiments.sweep
+--multirun hydra/launcher=joblib`` runs a sweep's shards on several processes (or a Slurm or Ray
+cluster) and ``lerobot-ff report`` merges them (docs/EXPERIMENTS.md). ``workers`` here is for one
+batch whose episodes outweigh a worker's start (spawned, it imports LeRobot: about 4 CPU s).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 
 from tqdm import tqdm
 
@@ -15,9 +18,25 @@ from lerobot_ff.experiments.episode import EpisodeConfig, EpisodeResult, run_epi
 
 
 def run_episodes(
-    configs: Sequence[EpisodeConfig], progress: bool = True, desc: str = "Episodes"
+    configs: Sequence[EpisodeConfig], progress: bool = True, desc: str = "Episodes", workers: int = 1
 ) -> list[EpisodeResult]:
-    """Run ``configs`` one after the other; the results in the same order."""
-    return [
-        run_episode(config) for config in tqdm(list(configs), desc=desc, unit="episode", disable=not progress)
-    ]
+    """Run ``configs``, one after the other or on ``workers`` spawned processes (every episode is
+    seeded by its config, so the results are the same); the results in the same order."""
+    configs = list(configs)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    bar = tqdm(total=len(configs), desc=desc, unit="episode", disable=not progress)
+    with bar:
+        if workers == 1:
+            results = []
+            for config in configs:
+                results.append(run_episode(config))
+                bar.update()
+            return results
+        # spawn, not fork: the caller may hold threads (a gRPC client, a control loop) that a fork copies mid-state
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            results = []
+            for result in pool.map(run_episode, configs):
+                results.append(result)
+                bar.update()
+            return results

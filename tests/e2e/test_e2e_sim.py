@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 from lerobot_ff.contracts import ACTION_KEYS, read_policy_provenance
-from tests.helpers.cli import CONFIGS, run_cli
+from tests.helpers.cli import CONFIGS, run_cli, start_cli
 from tests.helpers.tiny_act_cli import TINY_ACT
 
 pytestmark = pytest.mark.slow
@@ -317,9 +317,9 @@ def test_act_trains_on_the_spline_action_space_and_runs_in_spline_mode(converted
 # --- lerobot-rollout, lerobot-teleoperate ------------------------------------------------------------
 
 
-def rollout(model: Path, workdir: Path, mode: str, telemetry: Path, *args: str, fails: bool = False) -> str:
-    """lerobot-rollout of ``model`` on ur_ff in ``mode`` for 3 s; returns its output."""
-    return run_cli(
+def start_rollout(model: Path, workdir: Path, mode: str, telemetry: Path, *args: str, fails: bool = False):
+    """lerobot-rollout of ``model`` on ur_ff in ``mode`` for 3 s, started (``.output()`` waits)."""
+    return start_cli(
         "lerobot-rollout",
         f"--config_path={CONFIGS / 'sim_rollout.yaml'}",
         f"--policy.path={model}",
@@ -336,10 +336,24 @@ def rollout(model: Path, workdir: Path, mode: str, telemetry: Path, *args: str, 
     )
 
 
+@pytest.fixture(scope="module")
+def rollouts(checkpoint, workdir) -> dict:
+    """The two rollouts of the checkpoint, started together (each CLI start is mostly LeRobot's
+    imports; a core each on two cores): mode -> (started run, its telemetry folder)."""
+    model, _ = checkpoint
+    started = {}
+    for mode in ("finite_difference", "spline"):
+        telemetry = workdir / f"rollout_telemetry_{mode}"
+        # spline: the pose policy's actions act as control points, a mismatch run on purpose (the ablation flag).
+        ablation = ("--robot.allow_mismatched_policy=true",) if mode == "spline" else ()
+        started[mode] = (start_rollout(model, workdir / mode, mode, telemetry, *ablation), telemetry)
+    return started
+
+
 def test_rollout_refuses_a_pose_policy_on_a_spline_reference(checkpoint, workdir):
     model, _ = checkpoint
     telemetry = workdir / "rollout_telemetry_refused"
-    output = rollout(model, workdir, "spline", telemetry, fails=True)
+    output = start_rollout(model, workdir, "spline", telemetry, fails=True).output()
     assert "PolicyMismatchError: ur_ff refuses to execute this policy (trained on local/ff_sim)" in output
     assert (
         "the policy outputs pose actions (pose targets), but reference_mode 'spline' takes bspline" in output
@@ -350,12 +364,9 @@ def test_rollout_refuses_a_pose_policy_on_a_spline_reference(checkpoint, workdir
 
 
 @pytest.mark.parametrize("mode", ["finite_difference", "spline"])
-def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, workdir, mode):
-    model, _ = checkpoint
-    telemetry = workdir / f"rollout_telemetry_{mode}"
-    # spline: the pose policy's actions act as control points, a mismatch run on purpose (the ablation flag).
-    ablation = ("--robot.allow_mismatched_policy=true",) if mode == "spline" else ()
-    output = rollout(model, workdir, mode, telemetry, *ablation)
+def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(rollouts, mode):
+    run, telemetry = rollouts[mode]
+    output = run.output()
     assert "Base strategy control loop started" in output and "Rollout finished" in output
     assert ("running a mismatched policy (allow_mismatched_policy)" in output) == (mode == "spline")
     assert "Could not return to initial position" not in output
@@ -370,27 +381,38 @@ def test_rollout_drives_ur_ff_with_the_checkpoint_and_returns_home(checkpoint, w
         assert np.linalg.norm(x[-1, :3] - x_d[0, :3]) < 0.002
 
 
-@pytest.mark.parametrize(
-    "mode, args",
-    [
-        ("finite_difference", ()),  # one target per loop through get_action / send_action
-        # The operator feeds every control period through feed_stream (ur_ff links it at connect).
-        ("stream", ("--robot.reference_mode=stream", "--teleop.rate_hz=null")),
-    ],
-)
-def test_teleoperate_lets_the_scripted_operator_drive_ur_ff(workdir, mode, args):
+TELEOP_MODES = {
+    "finite_difference": (),  # one target per loop through get_action / send_action
+    # The operator feeds every control period through feed_stream (ur_ff links it at connect).
+    "stream": ("--robot.reference_mode=stream", "--teleop.rate_hz=null"),
+}
+
+
+@pytest.fixture(scope="module")
+def teleoperations(workdir) -> dict:
+    """lerobot-teleoperate in both modes, started together: mode -> (started run, its telemetry)."""
+    started = {}
+    for mode, args in TELEOP_MODES.items():
+        telemetry = workdir / f"teleop_telemetry_{mode}"
+        run = start_cli(
+            "lerobot-teleoperate",
+            f"--config_path={CONFIGS / 'sim_teleoperate.yaml'}",
+            "--teleop_time_s=4",
+            "--robot.sim_seed=0",
+            f"--robot.telemetry_dir={telemetry}",  # no dataset: the whole run is one log
+            *args,
+            cwd=workdir / f"teleop_{mode}",
+        )
+        started[mode] = (run, telemetry)
+    return started
+
+
+@pytest.mark.parametrize("mode", TELEOP_MODES)
+def test_teleoperate_lets_the_scripted_operator_drive_ur_ff(teleoperations, mode):
     from lerobot_ff.sim.driver import MujocoDriver
 
-    telemetry = workdir / f"teleop_telemetry_{mode}"
-    run_cli(
-        "lerobot-teleoperate",
-        f"--config_path={CONFIGS / 'sim_teleoperate.yaml'}",
-        "--teleop_time_s=4",
-        "--robot.sim_seed=0",
-        f"--robot.telemetry_dir={telemetry}",  # no dataset: the whole run is one log
-        *args,
-        cwd=workdir,
-    )
+    run, telemetry = teleoperations[mode]
+    run.output()
     cube = MujocoDriver(seed=0, camera_size=None).cube_pose()  # where the seeded scene put the cube
     x_d, x, gripper_d = run_log(telemetry, ("x_d", "x", "gripper_d"))
     distance = np.linalg.norm(x_d[:, :2] - cube[:2], axis=1)  # m, horizontal

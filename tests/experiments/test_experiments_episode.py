@@ -80,3 +80,10 @@ def test_controllers_cover_the_papers_modes_at_one_stiffness():
         ("spline", False, "bspline"),
         ("spline", True, "bspline"),
     }
+
+
+def test_run_episodes_refuses_no_workers():
+    from lerobot_ff.experiments.batch import run_episodes
+
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        run_episodes([EpisodeConfig(controller="position")], workers=0)

@@ -7,8 +7,9 @@ mean time, both succeeding at least 90 % of the time, without pressing harder on
 acceleration feedforward tracks best of all during the transfer phase.
 
 Cost: 4 controllers x 20 seeds of about 7-10 s simulated each; lock-step runs at about 8-10x real
-time on a 2-core machine (0.6-0.9 s per episode), so the test takes about 1 min. One process:
-on two cores, two worker processes were slower (each spawns and imports LeRobot).
+time on a 2-core machine (0.55-0.9 s per episode), so the test takes about 45 s in one process;
+it runs them on two spawned workers (each imports LeRobot once, about 4 CPU s), the results the
+same as in one process (every episode is seeded by its config).
 
 Measured (docs/EXPERIMENTS.md has the table): finite difference 6.80 s vs baseline 9.63 s (0.71),
 100 % success each, force peak 10.1 N vs 16.0 N, transfer RMS 0.15 mm for spline + acceleration.
@@ -19,7 +20,7 @@ from __future__ import annotations
 import pytest
 
 from lerobot_ff.experiments.batch import run_episodes
-from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig
+from lerobot_ff.experiments.episode import CONTROLLERS, EpisodeConfig, run_episode
 from lerobot_ff.experiments.stats import format_table, summarise
 
 SEEDS = 20
@@ -41,7 +42,12 @@ def summary() -> tuple[dict[str, dict], str]:
         for seed in range(SEEDS)
         for controller in CONTROLLERS
     ]
-    summaries = summarise([result.to_dict() for result in run_episodes(configs, progress=False)])
+    results = [result.to_dict() for result in run_episodes(configs, progress=False, workers=2)]
+    # the workers give what this process gives (each episode is seeded by its config): two of them again here
+    for index in (0, len(configs) - 1):
+        again = run_episode(configs[index]).to_dict()
+        assert {**again, "wall_time_s": None} == {**results[index], "wall_time_s": None}, index
+    summaries = summarise(results)
     return {s["controller"]: s for s in summaries}, format_table(summaries)
 
 

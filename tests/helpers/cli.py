@@ -14,7 +14,35 @@ CONFIGS = REPO / "configs" / "lerobot"
 NOISE = ("Traceback", "OSError", "File ", "The above exception", "FFmpeg version", "raise ", "ctypes", "^")
 
 
-def run_cli(
+class StartedCli:
+    """A console script started by :func:`start_cli`; :meth:`output` waits for it and checks its exit."""
+
+    def __init__(
+        self, name: str, args: tuple[str, ...], process: subprocess.Popen, fails: bool, timeout_s: float
+    ):
+        self.name, self.args, self.process, self.fails, self.timeout_s = name, args, process, fails, timeout_s
+        self._stdout: str | None = None
+
+    def output(self) -> str:
+        """Its output (stdout and stderr). A non-zero exit fails the test with the end of that output
+        (``fails``: a zero exit does, the command must refuse)."""
+        if self._stdout is None:
+            try:
+                self._stdout, _ = self.process.communicate(timeout=self.timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                raise
+        name, args = self.name, self.args
+        if self.fails:
+            assert self.process.returncode != 0, f"{name} {' '.join(args)}\nexited with 0, expected a refusal"
+        elif self.process.returncode != 0:
+            lines = [line for line in self._stdout.splitlines() if not line.lstrip().startswith(NOISE)]
+            tail = "\n".join(lines[-60:])
+            raise AssertionError(f"{name} {' '.join(args)}\nexited with {self.process.returncode}:\n{tail}")
+        return self._stdout
+
+
+def start_cli(
     name: str,
     *args: str,
     cwd: Path,
@@ -22,15 +50,10 @@ def run_cli(
     fails: bool = False,
     tiny_pi05_hub: Path | None = None,
     python_module: bool = False,
-) -> str:
-    """Run console script ``name`` with ``args`` in ``cwd`` offline and headless; returns its output
-    (stdout and stderr). A non-zero exit fails the test with the end of that output (``fails``: a
-    zero exit does, the command must refuse).
-
-    With ``tiny_pi05_hub`` (the hub cache of tests/helpers/tiny_pi05.py) the script runs through
-    ``python -m tests.helpers.tiny_pi05 run``: the stock entry point with the tiny π0.5 sizes in place
-    and the stand-in tokenizer found in that cache. ``python_module``: ``name`` is a module run as
-    ``python -m name`` (LeRobot's async-inference client and server have no console script)."""
+) -> StartedCli:
+    """Start console script ``name`` with ``args`` in ``cwd`` offline and headless, as :func:`run_cli`
+    runs it, without waiting: a few independent runs of a module start together (each CLI start is
+    mostly LeRobot's imports, about 10 CPU s)."""
     env = {
         **os.environ,
         "HF_HUB_OFFLINE": "1",
@@ -43,19 +66,20 @@ def run_cli(
         env["HF_HUB_CACHE"] = str(tiny_pi05_hub)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
         command = [sys.executable, "-m", "tests.helpers.tiny_pi05", "run", name]
-    proc = subprocess.run(
-        [*command, *args],
-        cwd=cwd,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        timeout=timeout_s,
+    Path(cwd).mkdir(parents=True, exist_ok=True)
+    process = subprocess.Popen(
+        [*command, *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
-    if fails:
-        assert proc.returncode != 0, f"{name} {' '.join(args)}\nexited with 0, expected a refusal"
-    elif proc.returncode != 0:
-        lines = [line for line in proc.stdout.splitlines() if not line.lstrip().startswith(NOISE)]
-        tail = "\n".join(lines[-60:])
-        raise AssertionError(f"{name} {' '.join(args)}\nexited with {proc.returncode}:\n{tail}")
-    return proc.stdout
+    return StartedCli(name, args, process, fails, timeout_s)
+
+
+def run_cli(name: str, *args: str, **options) -> str:
+    """Run console script ``name`` with ``args`` and :func:`start_cli`'s ``options`` (``cwd`` required)
+    offline and headless; returns its output (stdout and stderr). A non-zero exit fails the test with the end of that output (``fails``: a
+    zero exit does, the command must refuse).
+
+    With ``tiny_pi05_hub`` (the hub cache of tests/helpers/tiny_pi05.py) the script runs through
+    ``python -m tests.helpers.tiny_pi05 run``: the stock entry point with the tiny π0.5 sizes in place
+    and the stand-in tokenizer found in that cache. ``python_module``: ``name`` is a module run as
+    ``python -m name`` (LeRobot's async-inference client and server have no console script)."""
+    return start_cli(name, *args, **options).output()

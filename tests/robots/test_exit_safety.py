@@ -87,19 +87,34 @@ if sys.argv[2] == "interrupt":
 """
 
 
-@pytest.mark.parametrize(("ending", "status"), [("raise", 1), ("interrupt", -signal.SIGINT), ("return", 0)])
-def test_a_process_ending_without_disconnect_stops_the_robot_and_exits_cleanly(tmp_path, ending, status):
+ENDINGS = {"raise": 1, "interrupt": -signal.SIGINT, "return": 0}
+
+
+@pytest.fixture(scope="module")
+def endings(tmp_path_factory) -> dict[str, tuple[subprocess.Popen, object]]:
+    """One process per ending, started together (each is mostly its imports of LeRobot and
+    MuJoCo, about 10 s): ending -> (process, its telemetry folder)."""
     env = {**os.environ, "PYTHONPATH": str(REPO), "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1"}
-    proc = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(SCRIPT), str(tmp_path), ending],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        timeout=300,
-    )
+    started = {}
+    for ending in ENDINGS:
+        folder = tmp_path_factory.mktemp(f"exit_{ending}")
+        process = subprocess.Popen(
+            [sys.executable, "-c", textwrap.dedent(SCRIPT), str(folder), ending],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        started[ending] = (process, folder)
+    return started
+
+
+@pytest.mark.parametrize(("ending", "status"), ENDINGS.items())
+def test_a_process_ending_without_disconnect_stops_the_robot_and_exits_cleanly(endings, ending, status):
+    process, folder = endings[ending]
+    stdout, _ = process.communicate(timeout=300)
     # Not -11 (SIGSEGV) nor a hang; on Ctrl-C Python re-raises SIGINT.
-    assert proc.returncode == status, proc.stdout[-3000:]
-    assert "ending without disconnect(): disconnecting it now" in proc.stdout
-    with np.load(tmp_path / "episode_000000.npz") as log:
+    assert process.returncode == status, stdout[-3000:]
+    assert "ending without disconnect(): disconnecting it now" in stdout
+    with np.load(folder / "episode_000000.npz") as log:
         assert len(log["t"]) > 0
