@@ -61,8 +61,9 @@ def episode_columns(dataset, episode: int) -> dict[str, np.ndarray]:
     }
 
 
-def train(dataset_root: Path, output_dir: Path, workdir: Path, repo_id: str = REPO_ID) -> tuple[Path, str]:
-    output = run_cli(
+def start_train(dataset_root: Path, output_dir: Path, workdir: Path, repo_id: str = REPO_ID):
+    """lerobot-train of the tiny ACT on a dataset, started (``.output()`` waits)."""
+    return start_cli(
         "lerobot-train",
         f"--config_path={CONFIGS / 'sim_train_act.yaml'}",
         f"--dataset.repo_id={repo_id}",
@@ -73,7 +74,10 @@ def train(dataset_root: Path, output_dir: Path, workdir: Path, repo_id: str = RE
         *TINY_ACT,
         cwd=workdir,
     )
-    return output_dir / "checkpoints" / "last" / "pretrained_model", output
+
+
+def pretrained_model(output_dir: Path) -> Path:
+    return output_dir / "checkpoints" / "last" / "pretrained_model"
 
 
 def run_log(directory: Path, keys: tuple[str, ...]) -> list[np.ndarray]:
@@ -139,12 +143,11 @@ def recording(workdir) -> Recording:
 
 
 @pytest.fixture(scope="module")
-def checkpoint(recording, workdir) -> tuple[Path, str]:
-    return train(recording.root, workdir / "train" / "act", workdir)
-
-
-@pytest.fixture(scope="module")
-def converted(recording, workdir) -> tuple[Path, str]:
+def trainings(recording, workdir) -> dict:
+    """The pose training, the conversion and the spline training of the recording, overlapped (each
+    CLI is mostly its start): the conversion runs while the pose policy trains, then the spline
+    policy trains. ``{"pose": started, "spline": started, "converted": (root, output)}``."""
+    pose = start_train(recording.root, workdir / "train" / "act", workdir)
     root = workdir / "datasets" / "ff_sim_bspline"
     output = run_cli(
         "lerobot-ff",
@@ -154,7 +157,19 @@ def converted(recording, workdir) -> tuple[Path, str]:
         f"--output-root={root}",
         cwd=workdir,
     )
-    return root, output
+    spline = start_train(root, workdir / "train" / "act_bspline", workdir, repo_id=f"{REPO_ID}_bspline")
+    return {"pose": pose, "spline": spline, "converted": (root, output)}
+
+
+@pytest.fixture(scope="module")
+def checkpoint(trainings, workdir) -> tuple[Path, str]:
+    output = trainings["pose"].output()
+    return pretrained_model(workdir / "train" / "act"), output
+
+
+@pytest.fixture(scope="module")
+def converted(trainings) -> tuple[Path, str]:
+    return trainings["converted"]
 
 
 # --- lerobot-record ------------------------------------------------------------------------------
@@ -300,9 +315,9 @@ def test_convert_fits_every_episode_on_its_telemetry(converted, recording):
     assert np.abs(points[:, :3] - poses[:, :3]).max() > 1e-3  # m: control points lead the poses
 
 
-def test_act_trains_on_the_spline_action_space_and_runs_in_spline_mode(converted, workdir):
-    root, _ = converted
-    model, output = train(root, workdir / "train" / "act_bspline", workdir, repo_id=f"{REPO_ID}_bspline")
+def test_act_trains_on_the_spline_action_space_and_runs_in_spline_mode(trainings, workdir):
+    output = trainings["spline"].output()
+    model = pretrained_model(workdir / "train" / "act_bspline")
     config = json.loads((model / "config.json").read_text())
     assert config["output_features"]["action"]["shape"] == [len(ACTION_KEYS)]
     assert f"step:{TRAIN_STEPS} " in output
