@@ -159,7 +159,7 @@ def loop_metrics(stats: dict) -> dict:
 
 
 def main(output: str, quick: bool = False) -> int:
-    duration = 2.0 if quick else 20.0
+    duration = 1.0 if quick else 20.0  # s per run (quick: the report's structure, not its numbers)
     rows, latencies = [], []
     with tempfile.TemporaryDirectory(prefix="lerobot_ff_bench_async_") as tmp:
         workdir = Path(tmp)

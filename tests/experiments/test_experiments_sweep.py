@@ -139,19 +139,38 @@ def test_launcher_configs_build_their_plugins_launcher(compose, choice, launcher
     assert f"{type(launcher).__module__}.{type(launcher).__name__}" == launcher_class
 
 
-def run_app(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def start_app(*args: str, cwd: Path) -> subprocess.Popen:
     command = [sys.executable, "-m", "lerobot_ff.experiments.sweep", *args]
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
-    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=480, cwd=cwd)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return done
+    return subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=cwd
+    )
+
+
+def finished(process: subprocess.Popen) -> str:
+    """The app's stdout once it exited with 0."""
+    stdout, stderr = process.communicate(timeout=480)
+    assert process.returncode == 0, stdout[-3000:] + stderr[-3000:]
+    return stdout
 
 
 @pytest.fixture(scope="module")
-def one_job(tmp_path_factory) -> tuple[Path, str]:
-    out = tmp_path_factory.mktemp("sweep") / "run"
-    done = run_app(*SMALL_SWEEP, f"hydra.run.dir={out}", cwd=out.parent)
-    return out, done.stdout
+def sweep_runs(tmp_path_factory) -> dict:
+    """The small sweep in one process and as a joblib multirun of two jobs, started together (each
+    process is mostly LeRobot's imports): {"one": (process, run dir), "multirun": (process, sweep dir)}."""
+    folder = tmp_path_factory.mktemp("sweep")
+    out, sweep_dir = folder / "run", folder / "multirun"
+    multirun = ("--multirun", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *SMALL_SWEEP)
+    return {
+        "one": (start_app(*SMALL_SWEEP, f"hydra.run.dir={out}", cwd=folder), out),
+        "multirun": (start_app(*multirun, f"hydra.sweep.dir={sweep_dir}", cwd=folder), sweep_dir),
+    }
+
+
+@pytest.fixture(scope="module")
+def one_job(sweep_runs) -> tuple[Path, str]:
+    process, out = sweep_runs["one"]
+    return out, finished(process)
 
 
 @pytest.mark.slow
@@ -180,16 +199,12 @@ def without_wall_times(episodes: list[dict]) -> list[dict]:
 
 
 @pytest.mark.slow
-def test_joblib_multirun_shards_merge_to_the_one_process_results(one_job, tmp_path):
+def test_joblib_multirun_shards_merge_to_the_one_process_results(one_job, sweep_runs):
     """Two jobs (one per controller) on two joblib processes, merged by `lerobot-ff report DIR`:
     the same episodes, summary and traces as the whole sweep in one process (episodes are seeded)."""
     single = json.loads((one_job[0] / "results.json").read_text())
-    sweep_dir = tmp_path / "multirun"
-    done = run_app(
-        "--multirun", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *SMALL_SWEEP,
-        f"hydra.sweep.dir={sweep_dir}", cwd=tmp_path,
-    )  # fmt: skip
-    assert done.stdout.count("shard controller=") == 2
+    process, sweep_dir = sweep_runs["multirun"]
+    assert finished(process).count("shard controller=") == 2
     shards = sorted(sweep_dir.glob("*/results.json"))
     assert [json.loads(p.read_text())["shard"]["selection"]["controller"] for p in shards] == [
         "position",
