@@ -1,5 +1,5 @@
 """LeRobot's async inference drives ``ur_ff``: the stock ``policy_server`` (a process of its own on
-127.0.0.1, no lerobot_ff loaded there) serves a tiny ACT (tests/helpers/tiny_act.py) to the stock
+127.0.0.1, no lerobot_ff loaded there) serves a tiny ACT (tests/helpers/tiny_act.py: trained a few steps on the session's recording) to the stock
 ``RobotClient`` in this process (tests/helpers/async_inference.py), the robot on MuJoCo in real time,
 in position, finite-difference and spline mode; a server that disappears mid-run and chunks the
 robot must not execute stop the robot with the cause named; the stock ``robot_client`` command that
@@ -26,7 +26,7 @@ from lerobot_ff.contracts import POSE_KEYS
 from lerobot_ff.robots.ur_ff import UrFfConfig
 from lerobot_ff.robots.ur_ff.async_settings import RECOMMENDED_AGGREGATE
 from tests.helpers.async_inference import ClientRun, LocalPolicyServer, free_port, robot_client_module
-from tests.helpers.tiny_act import CHUNK, home_pose, make_tiny_act_checkpoint
+from tests.helpers.tiny_act import CHUNK, home_pose, make_tiny_act_checkpoint, train_tiny_act
 
 pytestmark = pytest.mark.slow
 
@@ -43,10 +43,12 @@ def workdir(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def checkpoints(workdir) -> dict[str, Path]:
+def checkpoints(workdir, sim_dataset) -> dict[str, Path]:
+    """``ur_ff``: the tiny ACT trained 5 steps on the session's recording (64 x 48 front camera,
+    15 fps); the others built broken on purpose: actions for a 6-D robot, non-finite actions."""
     center = home_pose()
     return {
-        "ur_ff": make_tiny_act_checkpoint(workdir / "ur_ff", CAMERAS, center),
+        "ur_ff": train_tiny_act(sim_dataset.root, sim_dataset.repo_id, workdir / "ur_ff", steps=5),
         "six_dimensional": make_tiny_act_checkpoint(workdir / "six", CAMERAS, center, action_dim=6),
         "non_finite": make_tiny_act_checkpoint(workdir / "nan", CAMERAS, np.full(6, np.nan)),
     }

@@ -84,3 +84,53 @@ def make_tiny_act_checkpoint(
     torch.manual_seed(seed)
     save_checkpoint(out, ACTPolicy(config), *make_act_pre_post_processors(config, dataset_stats=stats))
     return out
+
+
+def train_tiny_act(dataset_root: Path, repo_id: str, folder: Path, steps: int = 20, seed: int = 0) -> Path:
+    """Train the tiny ACT (``TINY_ACT``'s sizes) for ``steps`` steps on a recorded ``ur_ff`` dataset
+    (:mod:`tests.helpers.sim_dataset`'s: a 64 x 48 front camera, 15 fps), in this process, as
+    lerobot-train's loop does (LeRobot's dataset with the action chunk's delta timestamps, its
+    processors with the dataset's statistics, ACT's loss, AdamW); save it into ``folder/tiny_act``
+    and return its ``pretrained_model`` dir. Seconds, not lerobot-train's start of a process."""
+    import itertools
+
+    import torch
+    from lerobot.configs import FeatureType
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.act.processor_act import make_act_pre_post_processors
+    from lerobot.utils.constants import ACTION
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    meta = LeRobotDatasetMetadata(repo_id, root=dataset_root)
+    features = dataset_to_policy_features(meta.features)
+    outputs = {key: feature for key, feature in features.items() if feature.type is FeatureType.ACTION}
+    inputs = {key: feature for key, feature in features.items() if key not in outputs}
+    config = ACTConfig(
+        device="cpu",
+        pretrained_backbone_weights=None,  # torchvision weights would be downloaded
+        input_features=inputs,
+        output_features=outputs,
+        push_to_hub=False,
+        **tiny_act_sizes(),
+    )
+    torch.manual_seed(seed)
+    delta = {ACTION: [index / meta.fps for index in range(config.chunk_size)]}
+    dataset = LeRobotDataset(repo_id, root=dataset_root, delta_timestamps=delta, video_backend="pyav")
+    policy = ACTPolicy(config)
+    preprocessor, postprocessor = make_act_pre_post_processors(config, dataset_stats=meta.stats)
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-3)
+    loader = torch.utils.data.DataLoader(
+        dataset, batch_size=4, shuffle=True, generator=torch.Generator().manual_seed(seed)
+    )
+    policy.train()
+    for batch in itertools.islice(itertools.cycle(loader), steps):
+        loss, _ = policy.forward(preprocessor(batch))
+        loss.backward()
+        optimizer.step()
+        optimizer.zero_grad()
+    policy.eval()
+    out = Path(folder) / "tiny_act" / "pretrained_model"
+    save_checkpoint(out, policy, preprocessor, postprocessor)
+    return out
