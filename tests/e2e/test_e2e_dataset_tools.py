@@ -24,7 +24,7 @@ from lerobot_ff.datasets.convert import convert_dataset
 from lerobot_ff.datasets.errors import DatasetConversionError
 from lerobot_ff.datasets.source import load_source
 from lerobot_ff.datasets.telemetry import REFERENCE_TOLERANCE_M
-from tests.helpers.cli import run_cli
+from tests.helpers.cli import run_cli, start_cli
 from tests.helpers.pose_datasets import decode_labels, episode_labels
 
 pytestmark = pytest.mark.slow
@@ -37,6 +37,38 @@ def workdir(tmp_path_factory) -> Path:
 
 def edit(workdir: Path, *args: str) -> str:
     return run_cli("lerobot-edit-dataset", *args, cwd=workdir)
+
+
+@pytest.fixture(scope="module")
+def edits(sim_dataset, workdir) -> dict:
+    """The module's three independent lerobot-edit-dataset runs, started together (each is mostly
+    LeRobot's start): the recording less its episode 0 to a new root (``deleted``) and in place in a
+    copy (``in_place``), and its split into one dataset per episode (``splits``). Name -> started run."""
+    in_place = workdir / "in_place"
+    shutil.copytree(sim_dataset.root, in_place)
+    source = (f"--repo_id={sim_dataset.repo_id}", f"--root={sim_dataset.root}")
+    delete_first = ("--operation.type=delete_episodes", "--operation.episode_indices=[0]")
+    runs = {
+        "deleted": (
+            *source,
+            "--new_repo_id=local/deleted",
+            f"--new_root={workdir / 'deleted'}",
+            *delete_first,
+        ),
+        "in_place": (
+            f"--repo_id={sim_dataset.repo_id}",
+            f"--root={in_place}",
+            f"--new_root={in_place}",
+            *delete_first,
+        ),
+        "splits": (
+            *source,
+            f"--new_root={workdir / 'splits'}",
+            "--operation.type=split",
+            '--operation.splits={"first": [0], "second": [1]}',
+        ),
+    }
+    return {name: start_cli("lerobot-edit-dataset", *args, cwd=workdir) for name, args in runs.items()}
 
 
 def recorded_log(sim_dataset, episode: int) -> bytes:
@@ -62,19 +94,10 @@ def check_fitted_on_own_logs(root: Path, repo_id: str, origins: list[bytes], out
 
 
 @pytest.fixture(scope="module")
-def deleted(sim_dataset, workdir) -> Path:
+def deleted(edits, workdir) -> Path:
     """The recording less its episode 0, by lerobot-edit-dataset to a new root (old 1 is now 0)."""
-    edited = workdir / "deleted"
-    edit(
-        workdir,
-        f"--repo_id={sim_dataset.repo_id}",
-        f"--root={sim_dataset.root}",
-        "--new_repo_id=local/deleted",
-        f"--new_root={edited}",
-        "--operation.type=delete_episodes",
-        "--operation.episode_indices=[0]",
-    )
-    return edited
+    edits["deleted"].output()
+    return workdir / "deleted"
 
 
 def attach(edited: Path, origin: Path, workdir: Path) -> None:
@@ -99,17 +122,9 @@ def test_delete_episodes_to_a_new_root(sim_dataset, workdir, deleted):
     check_fitted_on_own_logs(edited, "local/deleted", origins, workdir / "deleted_attached")
 
 
-def test_delete_episodes_in_place_and_the_old_logs_copied_back(sim_dataset, workdir):
+def test_delete_episodes_in_place_and_the_old_logs_copied_back(sim_dataset, workdir, edits):
     root = workdir / "in_place"
-    shutil.copytree(sim_dataset.root, root)
-    edit(
-        workdir,
-        f"--repo_id={sim_dataset.repo_id}",
-        f"--root={root}",
-        f"--new_root={root}",
-        "--operation.type=delete_episodes",
-        "--operation.episode_indices=[0]",
-    )
+    edits["in_place"].output()
     backup = root.with_name(root.name + "_old")
     assert (backup / TELEMETRY_DIR).is_dir() and not (root / TELEMETRY_DIR).exists()
     origins = [recorded_log(sim_dataset, 1)]
@@ -125,16 +140,9 @@ def test_delete_episodes_in_place_and_the_old_logs_copied_back(sim_dataset, work
     assert not (workdir / "copied_back_refused").exists()
 
 
-def test_split_then_merge_in_the_other_order(sim_dataset, workdir):
+def test_split_then_merge_in_the_other_order(sim_dataset, workdir, edits):
     splits = workdir / "splits"
-    edit(
-        workdir,
-        f"--repo_id={sim_dataset.repo_id}",
-        f"--root={sim_dataset.root}",
-        f"--new_root={splits}",
-        "--operation.type=split",
-        '--operation.splits={"first": [0], "second": [1]}',
-    )
+    edits["splits"].output()
     for name, episode in (("first", 0), ("second", 1)):
         check_fitted_on_own_logs(
             splits / name,
