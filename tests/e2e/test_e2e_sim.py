@@ -73,6 +73,7 @@ def start_train(dataset_root: Path, output_dir: Path, workdir: Path, repo_id: st
         f"--save_freq={TRAIN_STEPS}",
         *TINY_ACT,
         cwd=workdir,
+        threads=1,  # two trainings overlap (``trainings``): with two threads each they stall each other
     )
 
 

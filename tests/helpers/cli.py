@@ -50,10 +50,12 @@ def start_cli(
     fails: bool = False,
     tiny_pi05_hub: Path | None = None,
     python_module: bool = False,
+    threads: int | None = None,
 ) -> StartedCli:
     """Start console script ``name`` with ``args`` in ``cwd`` offline and headless, as :func:`run_cli`
     runs it, without waiting: a few independent runs of a module start together (each CLI start is
-    mostly LeRobot's imports, about 10 CPU s)."""
+    mostly LeRobot's imports, about 10 CPU s). ``threads``: torch's (OpenMP's) threads; give runs that
+    compute at the same time one each, or their OpenMP threads stall each other on two cores."""
     env = {
         **os.environ,
         "HF_HUB_OFFLINE": "1",
@@ -61,6 +63,8 @@ def start_cli(
         "WANDB_MODE": "disabled",
         "HF_LEROBOT_HOME": str(cwd / "hf_lerobot_home"),
     }
+    if threads is not None:
+        env["OMP_NUM_THREADS"] = env["MKL_NUM_THREADS"] = str(threads)
     command = [sys.executable, "-m", name] if python_module else [str(BIN / name)]
     if tiny_pi05_hub is not None:
         env["HF_HUB_CACHE"] = str(tiny_pi05_hub)
