@@ -269,6 +269,7 @@ def main(argv=None) -> int:
     from lerobot.policies.pi05.processor_pi05 import make_pi05_pre_post_processors
 
     import lerobot_ff  # noqa: F401  (ff_rtc, ur_ff)
+
     config = make_config(args)
     report: dict = {
         "device": args.device,

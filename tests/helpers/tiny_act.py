@@ -45,6 +45,20 @@ def home_pose() -> np.ndarray:
         driver.disconnect()
 
 
+def tiny_act_config(inputs: dict, outputs: dict):
+    """An ``ACTConfig`` of ``TINY_ACT``'s sizes on the CPU for these policy features."""
+    from lerobot.policies.act.configuration_act import ACTConfig
+
+    return ACTConfig(
+        device="cpu",
+        pretrained_backbone_weights=None,  # torchvision weights would be downloaded
+        input_features=inputs,
+        output_features=outputs,
+        push_to_hub=False,
+        **tiny_act_sizes(),
+    )
+
+
 def make_tiny_act_checkpoint(
     folder: Path,
     cameras: Mapping[str, tuple[int, int]],
@@ -57,7 +71,6 @@ def make_tiny_act_checkpoint(
     ``pretrained_model`` dir. ``action_dim`` below 7: a policy for another robot."""
     import torch
     from lerobot.configs import FeatureType, PolicyFeature
-    from lerobot.policies.act.configuration_act import ACTConfig
     from lerobot.policies.act.modeling_act import ACTPolicy
     from lerobot.policies.act.processor_act import make_act_pre_post_processors
     from lerobot.utils.constants import ACTION, OBS_STATE
@@ -72,14 +85,7 @@ def make_tiny_act_checkpoint(
     for key in inputs:
         if key != OBS_STATE:
             stats[key] = {"mean": np.full((3, 1, 1), 0.45), "std": np.full((3, 1, 1), 0.25)}
-    config = ACTConfig(
-        device="cpu",
-        pretrained_backbone_weights=None,  # torchvision weights would be downloaded
-        input_features=inputs,
-        output_features=outputs,
-        push_to_hub=False,
-        **tiny_act_sizes(),
-    )
+    config = tiny_act_config(inputs, outputs)
     out = Path(folder) / "tiny_act" / "pretrained_model"
     torch.manual_seed(seed)
     save_checkpoint(out, ACTPolicy(config), *make_act_pre_post_processors(config, dataset_stats=stats))
@@ -97,7 +103,6 @@ def train_tiny_act(dataset_root: Path, repo_id: str, folder: Path, steps: int = 
     import torch
     from lerobot.configs import FeatureType
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
-    from lerobot.policies.act.configuration_act import ACTConfig
     from lerobot.policies.act.modeling_act import ACTPolicy
     from lerobot.policies.act.processor_act import make_act_pre_post_processors
     from lerobot.utils.constants import ACTION
@@ -107,14 +112,7 @@ def train_tiny_act(dataset_root: Path, repo_id: str, folder: Path, steps: int = 
     features = dataset_to_policy_features(meta.features)
     outputs = {key: feature for key, feature in features.items() if feature.type is FeatureType.ACTION}
     inputs = {key: feature for key, feature in features.items() if key not in outputs}
-    config = ACTConfig(
-        device="cpu",
-        pretrained_backbone_weights=None,  # torchvision weights would be downloaded
-        input_features=inputs,
-        output_features=outputs,
-        push_to_hub=False,
-        **tiny_act_sizes(),
-    )
+    config = tiny_act_config(inputs, outputs)
     torch.manual_seed(seed)
     delta = {ACTION: [index / meta.fps for index in range(config.chunk_size)]}
     dataset = LeRobotDataset(repo_id, root=dataset_root, delta_timestamps=delta, video_backend="pyav")
