@@ -8,6 +8,7 @@ batch whose episodes outweigh a worker's start (spawned, it imports LeRobot: abo
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -25,18 +26,15 @@ def run_episodes(
     configs = list(configs)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    bar = tqdm(total=len(configs), desc=desc, unit="episode", disable=not progress)
-    with bar:
+    with contextlib.ExitStack() as stack:
+        bar = stack.enter_context(tqdm(total=len(configs), desc=desc, unit="episode", disable=not progress))
         if workers == 1:
-            results = []
-            for config in configs:
-                results.append(run_episode(config))
-                bar.update()
-            return results
-        # spawn, not fork: the caller may hold threads (a gRPC client, a control loop) that a fork copies mid-state
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            results = []
-            for result in pool.map(run_episode, configs):
-                results.append(result)
-                bar.update()
-            return results
+            done = map(run_episode, configs)
+        else:  # spawn, not fork: the caller may hold threads (a gRPC client, a control loop) mid-state
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+            done = stack.enter_context(pool).map(run_episode, configs)
+        results = []
+        for result in done:
+            results.append(result)
+            bar.update()
+        return results
