@@ -5,7 +5,7 @@ torch or MuJoCo (``lerobot_ff.commands`` where the work's own module is heavy), 
 runs it, ``run(args)``, imported only when the subcommand runs. ``lerobot-ff --help`` imports no
 subcommand and ``lerobot-ff SUB --help`` only SUB's arguments, so both answer at once
 (``lerobot-ff bench cli`` measures them). The benchmarks are ``bench control / fit / fuzz / seams /
-sim / telemetry / cli / async / async-seams / async-seams-grpc`` (:data:`lerobot_ff.benchmarks.cli.BENCHMARKS`).
+sim / telemetry / train-data / cli / async / async-seams / async-seams-grpc`` (:data:`lerobot_ff.benchmarks.cli.BENCHMARKS`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "bench": Subcommand(
         "lerobot_ff.benchmarks.cli",
         "lerobot_ff.benchmarks.cli",
-        "Run a benchmark (control, fit, fuzz, seams, sim, telemetry, cli, async, async-seams, async-seams-grpc), print a table and write JSON.",
+        "Run a benchmark (control, fit, fuzz, seams, sim, telemetry, train-data, cli, async, async-seams, async-seams-grpc), print a table and write JSON.",
     ),
     "demo": Subcommand(
         "lerobot_ff.commands.demo",

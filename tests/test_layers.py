@@ -36,6 +36,7 @@ ALLOWED = {
     "preflight": {"compat"},  # the pi0.5 preflight
     "policy_provenance": {"compat", "contracts", "rendezvous"},
     "async_inference": {"compat", "robots"},  # LeRobot's robot_client driving ur_ff
+    "training": {"compat"},  # lerobot-train with its dataset frames served from memory
     "view": {"contracts", "control", "datasets", "trajectory", "viz"},
 }
 BELOW_THE_TOP = set(ALLOWED)

@@ -16,6 +16,7 @@ BENCHMARKS: dict[str, str] = {
     "seams": "lerobot_ff.benchmarks.seams",
     "sim": "lerobot_ff.benchmarks.sim",
     "telemetry": "lerobot_ff.benchmarks.telemetry",
+    "train-data": "lerobot_ff.benchmarks.train_data",
 }
 
 

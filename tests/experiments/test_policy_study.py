@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -86,7 +87,17 @@ def test_training_is_stock_lerobot_train_with_the_configs_policy_overrides(tmp_p
         policy_type="diffusion", policy={"n_action_steps": 8, "use_amp": False}, steps=7
     )
     command = train_command(config, "position", tmp_path / "data", tmp_path / "run")
-    assert command[1:3] == ["-m", "lerobot.scripts.lerobot_train"]
+    assert command[1:3] == ["-m", "lerobot_ff.training"]  # lerobot-train, its frames from memory
+    stock = train_command(
+        replace(config, train_reader="stock"), "position", tmp_path / "data", tmp_path / "run"
+    )
+    assert stock[1:3] == ["-m", "lerobot.scripts.lerobot_train"]
+    assert stock[3:] == command[3:]  # the same arguments
+    assert replace(config, train_reader="stock").train_settings("position") == config.train_settings(
+        "position"
+    )
+    with pytest.raises(ValueError, match="train_reader"):
+        PolicyStudyConfig(train_reader="fast")
     for arg in (
         "--policy.type=diffusion",
         "--policy.n_action_steps=8",

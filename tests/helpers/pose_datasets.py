@@ -69,11 +69,15 @@ def build_dataset(
     episodes: list[np.ndarray],
     *,
     action_names: tuple[str, ...] | None = ACTION_KEYS,
-    camera: str = "video",
+    camera: str | None = "video",
+    tasks: list[str] | None = None,
+    environment_state: bool = False,
 ) -> Path:
     """Write a v3.0 dataset of the given (N, 7) action episodes, a state and a small camera.
 
-    ``camera`` is ``"video"`` (an mp4 per chunk) or ``"image"`` (PNG bytes inside the data parquet).
+    ``camera`` is ``"video"`` (an mp4 per chunk), ``"image"`` (PNG bytes inside the data parquet) or
+    None (no camera); ``tasks``: each episode's task (default: one task for all);
+    ``environment_state``: an ``observation.environment_state`` (6,) too, what ACT can see without a camera.
     """
     features = {
         "action": {
@@ -82,27 +86,31 @@ def build_dataset(
             "names": None if action_names is None else list(action_names),
         },
         "observation.state": {"dtype": "float32", "shape": (7,), "names": list(ACTION_KEYS)},
-        "observation.images.wrist": {
+    }
+    if environment_state:
+        features["observation.environment_state"] = {"dtype": "float32", "shape": (6,), "names": None}
+    if camera is not None:
+        features["observation.images.wrist"] = {
             "dtype": camera,
             "shape": IMAGE_SHAPE,
             "names": ["height", "width", "channels"],
-        },
-    }
+        }
     dataset = LeRobotDataset.create(
         "test/ur_ff_pose", fps=FPS, features=features, root=root, use_videos=camera == "video"
     )
     rng = np.random.default_rng(0)
-    for actions in episodes:
+    for episode, actions in enumerate(episodes):
         for k, action in enumerate(actions):
-            image = np.full(IMAGE_SHAPE, (7 * k) % 256, dtype=np.uint8)
-            dataset.add_frame(
-                {
-                    "action": action.astype(np.float32),
-                    "observation.state": (action + rng.normal(0, 1e-3, 7)).astype(np.float32),
-                    "observation.images.wrist": image,
-                    "task": "insert the cube",
-                }
-            )
+            frame = {
+                "action": action.astype(np.float32),
+                "observation.state": (action + rng.normal(0, 1e-3, 7)).astype(np.float32),
+                "task": "insert the cube" if tasks is None else tasks[episode],
+            }
+            if environment_state:
+                frame["observation.environment_state"] = rng.normal(0, 0.05, 6).astype(np.float32)
+            if camera is not None:
+                frame["observation.images.wrist"] = np.full(IMAGE_SHAPE, (7 * k) % 256, dtype=np.uint8)
+            dataset.add_frame(frame)
         dataset.save_episode()
     dataset.finalize()
     return Path(root)

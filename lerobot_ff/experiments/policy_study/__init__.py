@@ -16,8 +16,10 @@ settings that define them (a re-run with the same settings skips them):
    dataset is converted to the spline action space (``lerobot-ff convert``'s
    :func:`~lerobot_ff.datasets.convert.convert_dataset`). The two recordings run in parallel
    processes (``record()`` paces itself by the wall clock, so each is real time).
-2. **Training**: stock ``lerobot-train`` (``python -m lerobot.scripts.lerobot_train``), one run
-   per dataset (position, feedforward, spline), the same policy type, hyperparameters and seed.
+2. **Training**: stock ``lerobot-train``, one run per dataset (position, feedforward, spline), the
+   same policy type, hyperparameters and seed; by default through ``python -m lerobot_ff.training``
+   (its frames served from memory, the same weights; ``train_reader="stock"``:
+   ``python -m lerobot.scripts.lerobot_train`` itself).
 3. **Rollouts** in lock-step simulation: the checkpoint loaded by LeRobot's ``make_policy``, its
    saved pre/post-processors, ``predict_action`` (``select_action``) each frame, the
    observation built by ``build_dataset_frame`` from the training dataset's features. One list of

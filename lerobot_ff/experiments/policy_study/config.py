@@ -82,6 +82,9 @@ class PolicyStudyConfig:
     batch_size: int = 32
     train_seed: int = 1000
     torch_threads: int = 2
+    # how lerobot-train reads the dataset: "stock", or "memory" (python -m lerobot_ff.training: the
+    # frames from memory, the same batches and weights; out of the cache keys and the results)
+    train_reader: str = "memory"
     # rollouts
     rows: list[str] = field(default_factory=lambda: list(ROWS))
     trials: int = 50
@@ -123,6 +126,8 @@ class PolicyStudyConfig:
                 f"rollout seeds {self.first_seed}..{self.first_seed + self.trials - 1} overlap the "
                 f"demonstrations' candidate seeds {demo_seeds.start}..{demo_seeds.stop - 1}: keep them held out"
             )
+        if self.train_reader not in ("stock", "memory"):
+            raise ValueError(f"train_reader must be 'stock' or 'memory', got {self.train_reader!r}")
         if round(self.rate_hz) != self.rate_hz:
             raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)
@@ -172,6 +177,7 @@ class PolicyStudyConfig:
             "workers",
             "train_workers",
             "torch_threads",
+            "train_reader",
             "build_missing",
             *OBSERVATION_DEFAULTS,
         ):

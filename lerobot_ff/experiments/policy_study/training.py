@@ -23,9 +23,14 @@ from lerobot_ff.experiments.policy_study.config import (
     stage_key,
 )
 
+# train_reader -> the module run: stock lerobot-train, or it with the frames served from memory
+TRAINERS = {"stock": "lerobot.scripts.lerobot_train", "memory": "lerobot_ff.training"}
+
 
 def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_dir: Path) -> list[str]:
-    """Stock lerobot-train's command line for one of the three trainings (CPU, no eval, one checkpoint)."""
+    """Stock lerobot-train's command line for one of the three trainings (CPU, no eval, one checkpoint);
+    with ``train_reader="memory"`` the same arguments to ``python -m lerobot_ff.training`` (its frames
+    from memory: the same weights)."""
     import lerobot.policies  # noqa: F401  (registers the policy types)
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.configs.train import TrainPipelineConfig
@@ -33,7 +38,7 @@ def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_di
     command = [
         sys.executable,
         "-m",
-        "lerobot.scripts.lerobot_train",
+        TRAINERS[config.train_reader],
         f"--dataset.repo_id={repo_id(dataset)}",
         f"--dataset.root={root}",
         f"--policy.type={config.policy_type}",
