@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from lerobot_ff.cli import SUBCOMMANDS
+from tests.helpers.cli import StartedProcess, start_python
 
 EXPECTED_TYPES = {
     "robots": ["ur_ff"],
@@ -34,21 +35,13 @@ print(json.dumps({
 """
 
 
-def _start_fresh(script: str, *args: str) -> subprocess.Popen:
+def _start_fresh(script: str, *args: str) -> StartedProcess:
     # A fresh interpreter started outside the source tree, as the stock CLIs would run.
-    return subprocess.Popen(
-        [sys.executable, "-c", script, *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd="/",
-    )
+    return start_python("-c", script, *args, cwd="/", stderr_apart=True)
 
 
-def _result(process: subprocess.Popen) -> str:
-    stdout, stderr = process.communicate(timeout=300)
-    assert process.returncode == 0, stderr[-3000:]
-    return stdout.strip().splitlines()[-1]
+def _result(process: StartedProcess) -> str:
+    return process.output().strip().splitlines()[-1]
 
 
 def _run_fresh(script: str, *args: str) -> str:
@@ -56,7 +49,7 @@ def _run_fresh(script: str, *args: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def registries_seen() -> dict[str, subprocess.Popen]:
+def registries_seen() -> dict[str, StartedProcess]:
     """The three interpreters that import LeRobot's registries, started together (each is mostly
     LeRobot's import, about 9 s): stock discovery, and ``import lerobot_ff`` before each registry."""
     return {

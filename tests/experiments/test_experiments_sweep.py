@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
@@ -21,6 +18,7 @@ from lerobot_ff.experiments.sweep import (
     seed_blocks,
     shard_episodes,
 )
+from tests.helpers.cli import StartedProcess, start_python
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "experiments"
 SMALL_SWEEP = ("controllers=[position,finite_difference]", "rates_hz=[15]", "seeds=2")
@@ -139,19 +137,16 @@ def test_launcher_configs_build_their_plugins_launcher(compose, choice, launcher
     assert f"{type(launcher).__module__}.{type(launcher).__name__}" == launcher_class
 
 
-def start_app(*args: str, cwd: Path) -> subprocess.Popen:
-    command = [sys.executable, "-m", "lerobot_ff.experiments.sweep", *args]
-    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
-    return subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=cwd
+def start_app(*args: str, cwd: Path) -> StartedProcess:
+    env = {"HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
+    return start_python(
+        "-m", "lerobot_ff.experiments.sweep", *args, cwd=cwd, env=env, timeout_s=480, stderr_apart=True
     )
 
 
-def finished(process: subprocess.Popen) -> str:
+def finished(process: StartedProcess) -> str:
     """The app's stdout once it exited with 0."""
-    stdout, stderr = process.communicate(timeout=480)
-    assert process.returncode == 0, stdout[-3000:] + stderr[-3000:]
-    return stdout
+    return process.output()
 
 
 @pytest.fixture(scope="module")

@@ -14,32 +14,69 @@ CONFIGS = REPO / "configs" / "lerobot"
 NOISE = ("Traceback", "OSError", "File ", "The above exception", "FFmpeg version", "raise ", "ctypes", "^")
 
 
-class StartedCli:
-    """A console script started by :func:`start_cli`; :meth:`output` waits for it and checks its exit."""
+class StartedProcess:
+    """A process started by :func:`start_cli` or :func:`start_python`; :meth:`output` waits for it
+    and checks how it exited."""
 
     def __init__(
-        self, name: str, args: tuple[str, ...], process: subprocess.Popen, fails: bool, timeout_s: float
+        self,
+        name: str,
+        args: tuple[str, ...],
+        process: subprocess.Popen,
+        timeout_s: float,
+        status: int | None,
     ):
-        self.name, self.args, self.process, self.fails, self.timeout_s = name, args, process, fails, timeout_s
+        self.name, self.args, self.process, self.timeout_s = name, args, process, timeout_s
+        self.status = status  # the exit status expected; None: any but 0 (a refusal)
         self._stdout: str | None = None
+        self._stderr: str | None = None
 
-    def output(self) -> str:
-        """Its output (stdout and stderr). A non-zero exit fails the test with the end of that output
-        (``fails``: a zero exit does, the command must refuse)."""
+    def _wait(self) -> None:
         if self._stdout is None:
             try:
-                self._stdout, _ = self.process.communicate(timeout=self.timeout_s)
+                self._stdout, self._stderr = self.process.communicate(timeout=self.timeout_s)
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 raise
-        name, args = self.name, self.args
-        if self.fails:
-            assert self.process.returncode != 0, f"{name} {' '.join(args)}\nexited with 0, expected a refusal"
-        elif self.process.returncode != 0:
-            lines = [line for line in self._stdout.splitlines() if not line.lstrip().startswith(NOISE)]
-            tail = "\n".join(lines[-60:])
-            raise AssertionError(f"{name} {' '.join(args)}\nexited with {self.process.returncode}:\n{tail}")
+            self._stderr = self._stderr or ""
+
+    def output(self) -> str:
+        """Its standard output (and error, unless started with ``stderr_apart``). Another exit than
+        the one expected fails the test with the end of what it wrote."""
+        self._wait()
+        name, args, code = self.name, self.args, self.process.returncode
+        if self.status is None:
+            assert code != 0, f"{name} {' '.join(args)}\nexited with 0, expected a refusal"
+        elif code != self.status:
+            written = (self._stdout + "\n" + self._stderr).splitlines()
+            tail = "\n".join([line for line in written if not line.lstrip().startswith(NOISE)][-60:])
+            raise AssertionError(
+                f"{name} {' '.join(args)}\nexited with {code}, expected {self.status}:\n{tail}"
+            )
         return self._stdout
+
+
+def start_python(
+    *args: str,
+    cwd: Path | str = "/",
+    env: dict[str, str] | None = None,
+    timeout_s: float = 300.0,
+    status: int | None = 0,
+    stderr_apart: bool = False,
+) -> StartedProcess:
+    """Start a fresh ``python ARGS`` (this interpreter, in ``cwd``, with ``env`` added to the
+    environment), without waiting: a few independent processes start together, each mostly its
+    imports. ``status``: the exit expected (None: a refusal); ``stderr_apart``: :meth:`~StartedProcess.output`
+    returns standard output alone."""
+    process = subprocess.Popen(
+        [sys.executable, *args],
+        cwd=cwd,
+        env={**os.environ, **(env or {})},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE if stderr_apart else subprocess.STDOUT,
+        text=True,
+    )
+    return StartedProcess("python", args, process, timeout_s, status)
 
 
 def start_cli(
@@ -51,7 +88,7 @@ def start_cli(
     tiny_pi05_hub: Path | None = None,
     python_module: bool = False,
     threads: int | None = None,
-) -> StartedCli:
+) -> StartedProcess:
     """Start console script ``name`` with ``args`` in ``cwd`` offline and headless, as :func:`run_cli`
     runs it, without waiting: a few independent runs of a module start together (each CLI start is
     mostly LeRobot's imports, about 10 CPU s). ``threads``: torch's (OpenMP's) threads; give runs that
@@ -74,7 +111,7 @@ def start_cli(
     process = subprocess.Popen(
         [*command, *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
-    return StartedCli(name, args, process, fails, timeout_s)
+    return StartedProcess(name, args, process, timeout_s, None if fails else 0)
 
 
 def run_cli(name: str, *args: str, **options) -> str:

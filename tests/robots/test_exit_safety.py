@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
@@ -15,6 +13,7 @@ import numpy as np
 import pytest
 
 from lerobot_ff.robots.ur_ff import exit_safety
+from tests.helpers.cli import StartedProcess, start_python
 from tests.helpers.robots import rtde_robot, wait_for
 
 REPO = Path(__file__).resolve().parents[2]
@@ -91,20 +90,15 @@ ENDINGS = {"raise": 1, "interrupt": -signal.SIGINT, "return": 0}
 
 
 @pytest.fixture(scope="module")
-def endings(tmp_path_factory) -> dict[str, tuple[subprocess.Popen, object]]:
+def endings(tmp_path_factory) -> dict[str, tuple[StartedProcess, object]]:
     """One process per ending, started together (each is mostly its imports of LeRobot and
     MuJoCo, about 10 s): ending -> (process, its telemetry folder)."""
-    env = {**os.environ, "PYTHONPATH": str(REPO), "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1"}
+    env = {"PYTHONPATH": str(REPO), "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1"}
     started = {}
-    for ending in ENDINGS:
+    for ending, status in ENDINGS.items():
         folder = tmp_path_factory.mktemp(f"exit_{ending}")
-        process = subprocess.Popen(
-            [sys.executable, "-c", textwrap.dedent(SCRIPT), str(folder), ending],
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
+        # Not -11 (SIGSEGV) nor a hang; on Ctrl-C Python re-raises SIGINT.
+        process = start_python("-c", textwrap.dedent(SCRIPT), str(folder), ending, env=env, status=status)
         started[ending] = (process, folder)
     return started
 
@@ -112,9 +106,7 @@ def endings(tmp_path_factory) -> dict[str, tuple[subprocess.Popen, object]]:
 @pytest.mark.parametrize(("ending", "status"), ENDINGS.items())
 def test_a_process_ending_without_disconnect_stops_the_robot_and_exits_cleanly(endings, ending, status):
     process, folder = endings[ending]
-    stdout, _ = process.communicate(timeout=300)
-    # Not -11 (SIGSEGV) nor a hang; on Ctrl-C Python re-raises SIGINT.
-    assert process.returncode == status, stdout[-3000:]
+    stdout = process.output()  # exited with ENDINGS[ending] (status)
     assert "ending without disconnect(): disconnecting it now" in stdout
     with np.load(folder / "episode_000000.npz") as log:
         assert len(log["t"]) > 0
