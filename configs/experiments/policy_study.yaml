@@ -46,8 +46,8 @@ policy:                  # --policy.<key>=<value>: a small state-based ACT (no i
 train:                   # other lerobot-train options (--<key>=<value>, nested keys dotted): instead of ACT's
   use_policy_training_preset: false  # constant-lr preset, AdamW with warm-up and cosine decay (more successes:
   optimizer: {type: adamw, lr: 3.0e-4, weight_decay: 1.0e-4}  # docs/EXPERIMENTS.md, "Why the policies fail")
-  scheduler: {type: cosine_decay_with_warmup, num_warmup_steps: 300, num_decay_steps: 8000, peak_lr: 3.0e-4, decay_lr: 3.0e-6}
-steps: 8000              # 12 epochs
+  scheduler: {type: cosine_decay_with_warmup, num_warmup_steps: 300, num_decay_steps: 48000, peak_lr: 3.0e-4, decay_lr: 3.0e-6}
+steps: 48000             # 72 epochs (the epochs lever, probed: 12 / 36 / 72 / 144 epochs; docs/EXPERIMENTS.md)
 batch_size: 16
 train_seed: 1000
 torch_threads: 1         # one thread per process: OpenMP threads stall on an oversubscribed CPU

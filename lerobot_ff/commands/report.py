@@ -10,13 +10,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "results",
         type=Path,
-        help="results JSON written by a sweep or the demo, or a multirun directory of shards to merge",
+        nargs="+",
+        help="results JSON written by a sweep, the demo or the policy study, or a multirun directory of "
+        "shards to merge; several policy studies that differ in their train_seed alone: pooled, the seed "
+        "as a block (table_ii_pooled.md, cumulative_success_seeds.png)",
     )
     parser.add_argument(
         "--output-dir",
         type=Path,
         default=None,
-        help="where to write the PNG plots (default: the results' folder)",
+        help="where to write the PNG plots (default: the results' folder; the first one's when pooling)",
     )
     parser.add_argument("--no-plots", action="store_true", help="print the table only")
     parser.add_argument(

@@ -177,6 +177,41 @@ def plot_cumulative_success(records: list[dict], path: str | Path) -> Path:
     return _save(plt, fig, path, bottom=legend_height / fig.get_figheight())
 
 
+def plot_cumulative_success_bands(runs: dict[str, list[dict]], horizon_s: float, path: str | Path) -> Path:
+    """Cumulative success over time per controller across several runs of the same trials (``runs``:
+    name -> its episodes, e.g. one per training seed): the mean over the runs and a band from the
+    lowest to the highest, up to ``horizon_s`` (s)."""
+    plt = _pyplot()
+    grid = np.linspace(0.0, horizon_s, 401)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    controllers = sorted({r["controller"] for records in runs.values() for r in records}, key=_rank)
+    for name in controllers:
+        curves = []
+        for records in runs.values():
+            members = [r for r in records if r["controller"] == name]
+            times = np.sort([r["completion_time_s"] for r in members if r["success"]])
+            curves.append(np.searchsorted(times, grid, side="right") / len(members))
+        curves = np.array(curves)
+        ax.fill_between(
+            grid, curves.min(axis=0), curves.max(axis=0), color=_colour(name), alpha=0.2, linewidth=0
+        )
+        ax.plot(
+            grid,
+            curves.mean(axis=0),
+            color=_colour(name),
+            linestyle=LINESTYLES.get(name, "-"),
+            label=_label(name),
+        )
+    ax.set_xlim(0.0, horizon_s)
+    ax.set_ylim(0.0, 1.02)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("fraction of all episodes succeeded")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, frameon=False, loc="upper left")
+    ax.set_title(f"Cumulative success over {', '.join(runs)} (mean; band: lowest to highest)", fontsize=9)
+    return _save(plt, fig, path)
+
+
 def plot_tracking_traces(
     traces: list[dict], path: str | Path, condition: tuple | None = None, episodes: list[dict] | None = None
 ) -> Path:

@@ -6,7 +6,8 @@
 statistics are always recomputed from the episodes (so a file edited or merged by hand is reported
 consistently); plots go next to the results unless ``--output-dir`` says otherwise. A policy
 study's file (:mod:`lerobot_ff.experiments.policy_study`) gets its own table, Table II beside the
-paper's (``table_ii.md``), and its plots.
+paper's (``table_ii.md``), and its plots. Several study files that differ in their training seed alone
+are pooled with the seed as a block (:mod:`lerobot_ff.experiments.policy_study.seeds`).
 """
 
 from __future__ import annotations
@@ -59,9 +60,33 @@ def merge_recordings(paths: list[Path], output: Path) -> Path:
     return output
 
 
+def pooled_report(paths: list[Path], output_dir: Path | None = None) -> tuple[str, dict[str, Path]]:
+    """The pooled table of the policy studies at ``paths`` (one per training seed) and its files."""
+    from lerobot_ff.experiments.policy_study.seeds import pooled_table, write_pooled_report
+
+    documents = []
+    for path in paths:
+        single = path / RESULTS_FILE if path.is_dir() else path
+        if not study_table.is_study(read_results(single, required=())):
+            raise ValueError(f"{single} is not a policy study's results: only studies pool")
+        documents.append(load_results(single, study_table.STUDY_EPISODE_KEYS, study_table.summarise_study)[0])
+    folder = output_dir or (paths[0] if paths[0].is_dir() else paths[0].parent)
+    return pooled_table(documents), write_pooled_report(documents, folder)
+
+
 def run(args: argparse.Namespace) -> int:
+    if len(args.results) > 1:
+        try:
+            table, files = pooled_report(args.results, args.output_dir)
+        except ValueError as error:
+            print(f"lerobot-ff report: {error}")
+            return 2
+        print(table)
+        for path in files.values():
+            print(f"wrote {path}")
+        return 0
     try:
-        document, files = report(args.results, args.output_dir, not args.no_plots, args.allow_incomplete)
+        document, files = report(args.results[0], args.output_dir, not args.no_plots, args.allow_incomplete)
     except ValueError as error:
         print(f"lerobot-ff report: {error}")
         return 2

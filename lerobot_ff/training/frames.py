@@ -13,7 +13,8 @@ weights bit for bit.
 
 Only datasets without cameras are served from memory (a camera frame is decoded from video or
 image files per sample, which this does not replace); any other dataset, and a reader with image
-transforms, keeps the stock method.
+transforms, keeps the stock method, and so do DataLoader workers started by spawn
+(``--num_workers`` > 0: a fresh interpreter without the swap; the study trains with 0).
 """
 
 from __future__ import annotations

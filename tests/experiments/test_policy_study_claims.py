@@ -1,85 +1,131 @@
-"""The policy study's claims, checked on the full study's results (docs/policy_study/results.json,
-written by ``python -m lerobot_ff.experiments.policy_study --config-dir configs/experiments
---config-name policy_study``; regenerate the file to re-check), and on the same study trained with
-another seed (docs/policy_study/train_seed_1001/, the same command with ``train_seed=1001``). What the physics and the paper
-lead us to expect: the finite-difference policy is faster than the baseline (one-tailed Welch
-p < 0.05), the ablation slower (p < 0.05), every row succeeds at least 80 % of the time.
-A claim that does not hold stays here as a strict expected failure with the measured numbers."""
+"""The policy study's claims, checked on each committed full study, one per training seed.
+
+``docs/policy_study/results.json`` is the committed study (``python -m lerobot_ff.experiments.policy_study
+--config-dir configs/experiments --config-name policy_study``: 72 epochs, training seed 1000),
+``docs/policy_study/train_seed_1001/`` the same command with ``train_seed=1001``; the two studies at 12
+epochs that it replaced are in ``docs/policy_study/epochs12/`` (seeds 1000 and 1001). Regenerate a file to
+re-check it. The claims (issue 23's targets and the paper's directions): the finite-difference policy
+is faster than the baseline (one-tailed Welch p < 0.05), the ablation slower (p < 0.05), the spline
+policy (velocity feedforward) succeeds in at least 80 % of its trials by 20 s and the baseline, the
+finite-difference and the spline + acceleration rows in at least 60 %. A claim that does not hold for
+a study stays a strict expected failure of that study with its measured numbers.
+"""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
 
+from lerobot_ff.experiments.policy_study.seeds import pooled_rows
 from lerobot_ff.experiments.policy_study.table import STUDY_EPISODE_KEYS, summarise_study, table_ii
 from lerobot_ff.experiments.results import load_results
 
 STUDY_DIR = Path(__file__).resolve().parents[2] / "docs" / "policy_study"
 STUDIES = {
-    "train_seed_1000": STUDY_DIR / "results.json",
-    "train_seed_1001": STUDY_DIR / "train_seed_1001" / "results.json",
+    "epochs72_seed1000": STUDY_DIR / "results.json",
+    "epochs12_seed1000": STUDY_DIR / "epochs12" / "results.json",
+    "epochs12_seed1001": STUDY_DIR / "epochs12" / "train_seed_1001" / "results.json",
+}
+# the pairs of studies that differ in their training seed alone, and pooled (the seed as a block)
+SEED_PAIRS = [("epochs12_seed1000", "epochs12_seed1001")]
+POOLS = {"epochs12_pooled": ("epochs12_seed1000", "epochs12_seed1001")}
+
+# (study, claim) -> the measured numbers of a claim that does not hold for that study
+FAILS = {
+    ("epochs72_seed1000", "ablation_slower"): (
+        "measured: ablation 10.32 s (var 7.58, N 31) vs baseline 9.63 s (var 5.68, N 36), t 1.08, one-tailed "
+        "p (increase) 0.14: slower on average, not significantly"
+    ),
+    ("epochs72_seed1000", "success_targets"): (
+        "measured: 36 / 56 / 53 / 31 / 31 successes of 200 (18 / 28 / 26 / 16 / 16 %; baseline / FD / spline / "
+        "spline+acc / ablation) against 80 % for the spline row and 60 % for the others: 141-144 trials per "
+        "row placed off axis, first attempts a median 3.4-4.9 mm from it (docs/EXPERIMENTS.md)"
+    ),
+    ("epochs12_seed1000", "ablation_slower"): (
+        "measured: ablation 10.35 s (var 17.3, N 19) vs baseline 9.46 s (var 4.4, N 21), t 0.84, one-tailed "
+        "p (increase) 0.20: slower on average, not significantly"
+    ),
+    (
+        "epochs12_seed1001",
+        "ablation_slower",
+    ): "measured: ablation 8.19 s (N 34) vs baseline 10.37 s (N 10): faster (p 0.98)",
+    ("epochs12_seed1000", "success_targets"): (
+        "measured: 21 / 17 / 21 / 29 / 19 successes of 200 (baseline / FD / spline / spline+acc / ablation): "
+        "the policies rarely get the cube into a hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
+    ),
+    ("epochs12_seed1001", "success_targets"): "measured: 10 / 26 / 42 / 37 / 34 successes of 200",
+    ("epochs12_pooled", "ablation_slower"): (
+        "measured: ablation minus baseline +0.89 s (seed 1000) and -2.17 s (seed 1001), pooled -0.89 ± 0.69 s, "
+        "z -1.29, one-tailed p (increase) 0.90"
+    ),
+    ("epochs12_pooled", "success_targets"): "measured: pooled success 8 / 11 / 16 / 16 / 13 % of 400",
+}
+SUCCESS_TARGETS = {
+    "spline_velocity": 0.8,
+    "position": 0.6,
+    "finite_difference": 0.6,
+    "spline_acceleration": 0.6,
 }
 
 
+@functools.cache
 def read_study(name: str) -> dict:
     document, _ = load_results(STUDIES[name], STUDY_EPISODE_KEYS, summarise_study)
     return document
 
 
-@pytest.fixture(scope="module", params=list(STUDIES))
-def study(request) -> tuple[dict, dict[str, dict], str]:
-    """(results document, {row: summary}, Table II as text) of one full study."""
-    document = read_study(request.param)
-    return document, {s["controller"]: s for s in document["summary"]}, table_ii(document["summary"])
+def studies(claim: str, names=STUDIES) -> list:
+    """Every study (or pool), as a strict expected failure where the claim does not hold for it."""
+    return [
+        pytest.param(
+            name,
+            id=name,
+            marks=[pytest.mark.xfail(strict=True, reason=FAILS[name, claim])]
+            if (name, claim) in FAILS
+            else [],
+        )
+        for name in names
+    ]
 
 
-# Measured by the full study of docs/EXPERIMENTS.md from an empty cache (50 demonstrations per dataset
-# by an operator that misjudges the cube by 1.5 mm and searches after a jam, each with exactly its
-# frames, ACT d=128 without VAE with the environment state normalised, 8000 steps of batch 16 with
-# AdamW 3e-4 and cosine decay, 200 trials per row): 21 / 17 / 21 / 29 / 19 successes of 200
-# (baseline / FD / spline / spline+acc / ablation) with training seed 1000, 10 / 26 / 42 / 37 / 34
-# with seed 1001. The policies mostly fail to get the cube into a hole with 0.5 mm a side
-# (docs/EXPERIMENTS.md, "Why the policies fail"). Two earlier runs of the same settings, whose
-# recordings differed by a few wall-clock tail frames: 23 / 12 / 30 / 32 / 13 and 12 / 27 / 40 / 42 / 35.
-UNDERTRAINED = (
-    "measured: 21 / 17 / 21 / 29 / 19 successes of 200 with training seed 1000, 10 / 26 / 42 / 37 / 34 "
-    "with seed 1001 (baseline / FD / spline / spline+acc / ablation; 23 / 12 / 30 / 32 / 13 and "
-    "12 / 27 / 40 / 42 / 35 with two earlier sets of policies); the policies rarely get the cube into a "
-    "hole with 0.5 mm a side (docs/EXPERIMENTS.md)"
-)
-ABLATION_NOT_SLOWER = (
-    "measured: seed 1000: ablation 10.35 s (var 17.3, N 19) vs baseline 9.46 s (var 4.4, N 21), t 0.84, "
-    "one-tailed p (increase) 0.20, slower on average, not significantly; seed 1001: 8.19 s (N 34) vs "
-    "10.37 s (N 10), faster (p 0.98); two earlier sets of policies: p 0.39, and 8.82 vs 12.32 s, faster"
-)
+def pooled(name: str) -> dict[str, dict]:
+    """{row: pooled row} of a pool of studies (:func:`~lerobot_ff.experiments.policy_study.seeds.pooled_rows`)."""
+    return {row["controller"]: row for row in pooled_rows([read_study(study) for study in POOLS[name]])}
 
 
-def test_the_finite_difference_policy_is_faster_than_the_baseline(study):
-    """Holds: FD 7.46 s (N 17) vs baseline 9.46 s (N 21), t -2.03, one-tailed p 0.027 with training seed
-    1000; 6.51 s (N 26) vs 10.37 s (N 10), p 0.0007 with seed 1001 (two earlier sets of policies: p
-    0.0024 and 0.00015; at 50 trials per row one missed, p 0.085)."""
-    _, by_row, table = study
+def rows(name: str) -> tuple[dict[str, dict], str]:
+    """({row: summary}, Table II as text) of one study."""
+    summary = read_study(name)["summary"]
+    return {s["controller"]: s for s in summary}, table_ii(summary)
+
+
+@pytest.mark.parametrize("name", studies("finite_difference_faster"))
+def test_the_finite_difference_policy_is_faster_than_the_baseline(name):
+    by_row, table = rows(name)
     p = by_row["finite_difference"]["welch_p_vs_baseline"]
     assert p is not None and p < 0.05, table
 
 
-@pytest.mark.xfail(strict=True, reason=ABLATION_NOT_SLOWER)
-def test_the_ablation_is_slower_than_the_baseline(study):
-    _, by_row, table = study
+@pytest.mark.parametrize("name", studies("ablation_slower"))
+def test_the_ablation_is_slower_than_the_baseline(name):
+    by_row, table = rows(name)
     assert by_row["ablation"]["welch_alternative"] == "greater"
     p = by_row["ablation"]["welch_p_vs_baseline"]
     assert p is not None and p < 0.05, table
 
 
-@pytest.mark.xfail(strict=True, reason=UNDERTRAINED)
-def test_every_row_succeeds_at_least_80_percent_of_its_trials(study):
-    _, by_row, table = study
-    assert all(s["success_rate"] >= 0.8 for s in by_row.values()), table
+@pytest.mark.parametrize("name", studies("success_targets"))
+def test_the_spline_policy_succeeds_80_percent_and_the_other_rows_60(name):
+    by_row, table = rows(name)
+    assert all(by_row[row]["success_rate"] >= target for row, target in SUCCESS_TARGETS.items()), table
 
 
-def test_the_full_study_ran_every_row_at_least_50_times_on_one_list_of_seeds(study):
-    document, by_row, table = study
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_the_full_study_ran_every_row_at_least_50_times_on_one_list_of_seeds(name):
+    document = read_study(name)
+    by_row, table = rows(name)
     assert list(by_row) == [
         "position",
         "finite_difference",
@@ -92,9 +138,28 @@ def test_the_full_study_ran_every_row_at_least_50_times_on_one_list_of_seeds(stu
     assert len({tuple(s) for s in seeds.values()}) == 1
 
 
-def test_the_second_training_seed_differs_from_the_committed_study_in_that_alone():
+@pytest.mark.parametrize(("committed", "other"), SEED_PAIRS)
+def test_a_second_training_seed_differs_from_its_study_in_that_alone(committed, other):
     """Same demonstrations, training, rollout seeds: only ``train_seed``, so the two tell the
     training's spread apart from everything else."""
-    committed, other = (read_study(name)["settings"] for name in STUDIES)
-    assert (committed["train_seed"], other["train_seed"]) == (1000, 1001)
-    assert {**committed, "train_seed": None} == {**other, "train_seed": None}
+    first, second = read_study(committed)["settings"], read_study(other)["settings"]
+    assert (first["train_seed"], second["train_seed"]) == (1000, 1001)
+    assert {**first, "train_seed": None} == {**second, "train_seed": None}
+
+
+@pytest.mark.parametrize("name", studies("finite_difference_faster", POOLS))
+def test_pooled_over_seeds_the_finite_difference_policy_is_faster(name):
+    row = pooled(name)["finite_difference"]
+    assert row["welch_alternative"] == "less" and row["p"] is not None and row["p"] < 0.05, row
+
+
+@pytest.mark.parametrize("name", studies("ablation_slower", POOLS))
+def test_pooled_over_seeds_the_ablation_is_slower(name):
+    row = pooled(name)["ablation"]
+    assert row["welch_alternative"] == "greater" and row["p"] is not None and row["p"] < 0.05, row
+
+
+@pytest.mark.parametrize("name", studies("success_targets", POOLS))
+def test_pooled_over_seeds_the_rows_reach_their_success_targets(name):
+    rows = pooled(name)
+    assert all(rows[row]["success_rate"] >= target for row, target in SUCCESS_TARGETS.items()), rows
