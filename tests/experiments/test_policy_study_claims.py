@@ -2,7 +2,8 @@
 
 ``docs/policy_study/results.json`` is the committed study (``python -m lerobot_ff.experiments.policy_study
 --config-dir configs/experiments --config-name policy_study``: 72 epochs, training seed 1000),
-``docs/policy_study/train_seed_1001/`` the same command with ``train_seed=1001``; the two studies at 12
+``docs/policy_study/train_seed_1001/`` the same command with ``train_seed=1001`` (both pooled in
+``docs/policy_study/pooled/``: ``lerobot-ff report`` of the two files); the two studies at 12
 epochs that it replaced are in ``docs/policy_study/epochs12/`` (seeds 1000 and 1001). Regenerate a file to
 re-check it. The claims (issue 23's targets and the paper's directions): the finite-difference policy
 is faster than the baseline (one-tailed Welch p < 0.05), the ablation slower (p < 0.05), the spline
@@ -25,15 +26,31 @@ from lerobot_ff.experiments.results import load_results
 STUDY_DIR = Path(__file__).resolve().parents[2] / "docs" / "policy_study"
 STUDIES = {
     "epochs72_seed1000": STUDY_DIR / "results.json",
+    "epochs72_seed1001": STUDY_DIR / "train_seed_1001" / "results.json",
     "epochs12_seed1000": STUDY_DIR / "epochs12" / "results.json",
     "epochs12_seed1001": STUDY_DIR / "epochs12" / "train_seed_1001" / "results.json",
 }
 # the pairs of studies that differ in their training seed alone, and pooled (the seed as a block)
-SEED_PAIRS = [("epochs12_seed1000", "epochs12_seed1001")]
-POOLS = {"epochs12_pooled": ("epochs12_seed1000", "epochs12_seed1001")}
+SEED_PAIRS = [("epochs72_seed1000", "epochs72_seed1001"), ("epochs12_seed1000", "epochs12_seed1001")]
+POOLS = {
+    "epochs72_pooled": ("epochs72_seed1000", "epochs72_seed1001"),
+    "epochs12_pooled": ("epochs12_seed1000", "epochs12_seed1001"),
+}
 
 # (study, claim) -> the measured numbers of a claim that does not hold for that study
 FAILS = {
+    ("epochs72_seed1001", "ablation_slower"): (
+        "measured: ablation 8.83 s (var 11.9, N 6) vs baseline 9.68 s (var 2.2, N 30): faster (p 0.71)"
+    ),
+    ("epochs72_seed1001", "success_targets"): (
+        "measured: 30 / 28 / 56 / 27 / 6 successes of 200 (15 / 14 / 28 / 14 / 3 %) against 80 % for the "
+        "spline row and 60 % for the others"
+    ),
+    ("epochs72_pooled", "ablation_slower"): (
+        "measured: ablation minus baseline +0.68 s (seed 1000) and -0.84 s (seed 1001), pooled +0.43 ± 0.58 s, "
+        "z 0.75, one-tailed p (increase) 0.23"
+    ),
+    ("epochs72_pooled", "success_targets"): "measured: pooled success 16 / 21 / 27 / 14 / 9 % of 400",
     ("epochs72_seed1000", "ablation_slower"): (
         "measured: ablation 10.32 s (var 7.58, N 31) vs baseline 9.63 s (var 5.68, N 36), t 1.08, one-tailed "
         "p (increase) 0.14: slower on average, not significantly"
