@@ -31,7 +31,7 @@ def report(
     and the files written by name (``results`` and ``rerun`` when merged, one per plot)."""
     single = path / RESULTS_FILE if path.is_dir() else path
     if single.is_file() and study_table.is_study(read_results(single, required=())):
-        document, _ = load_results(single, study_table.STUDY_EPISODE_KEYS, study_table.summarise_study)
+        document = _study(single)
         return document, study_table.write_report(document, output_dir or single.parent, plots)
     document, sources = load_results(path, allow_incomplete=allow_incomplete)
     if not document["episodes"]:
@@ -60,18 +60,23 @@ def merge_recordings(paths: list[Path], output: Path) -> Path:
     return output
 
 
+def _study(results: Path) -> dict:
+    """A policy study's results document, its statistics recomputed from its episodes."""
+    return load_results(results, study_table.STUDY_EPISODE_KEYS, study_table.summarise_study)[0]
+
+
 def pooled_report(paths: list[Path], output_dir: Path | None = None) -> tuple[str, dict[str, Path]]:
     """The pooled table of the policy studies at ``paths`` (one per training seed) and its files."""
-    from lerobot_ff.experiments.policy_study.seeds import pooled_table, write_pooled_report
+    from lerobot_ff.experiments.policy_study.seeds import write_pooled_report
 
     documents = []
     for path in paths:
         single = path / RESULTS_FILE if path.is_dir() else path
         if not study_table.is_study(read_results(single, required=())):
             raise ValueError(f"{single} is not a policy study's results: only studies pool")
-        documents.append(load_results(single, study_table.STUDY_EPISODE_KEYS, study_table.summarise_study)[0])
+        documents.append(_study(single))
     folder = output_dir or (paths[0] if paths[0].is_dir() else paths[0].parent)
-    return pooled_table(documents), write_pooled_report(documents, folder)
+    return write_pooled_report(documents, folder)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,6 +1,6 @@
 """Training with LeRobot's own ``lerobot-train``, its dataset frames served from memory
 (:mod:`lerobot_ff.training.frames`): the same command line, the same batches and weights, the data
-path about 60x cheaper per sample on a state-only dataset.
+of a sample 37x cheaper on the policy study's state-only dataset (``lerobot-ff bench train-data``).
 
     python -m lerobot_ff.training --dataset.repo_id=... --policy.type=act ...   # lerobot-train's arguments
 """

@@ -64,9 +64,6 @@ class FramesInMemory:
             self.episode_bounds[episode] = (row["dataset_from_index"], row["dataset_to_index"])
         self.task_names = list(meta.tasks.index)
 
-    def __len__(self) -> int:
-        return len(self.columns["index"])
-
     def get_item(self, idx: int) -> dict:
         """Frame ``idx`` (relative, as ``DatasetReader.get_item`` takes it): its row, the delta keys'
         windows and their ``<key>_is_pad`` masks, its task string."""
@@ -96,7 +93,6 @@ def _served_from_memory(stock):
             frames = self._lerobot_ff_frames = FramesInMemory(self)
         return frames.get_item(idx)
 
-    get_item.stock = stock
     return get_item
 
 

@@ -24,6 +24,10 @@ RECORDED = ("position", "finite_difference")  # controllers of the two recording
 CACHE_MARK = "ff_stage.json"  # written last into a finished stage's folder: its settings
 
 
+# train_reader -> the module lerobot-train runs as: stock, or with the dataset's frames from memory
+TRAIN_READERS = {"stock": "lerobot.scripts.lerobot_train", "memory": "lerobot_ff.training"}
+
+
 @dataclass(frozen=True)
 class Row:
     """One row of Table II: how the robot tracks (a key of :data:`CONTROLLERS`) and whose policy."""
@@ -126,8 +130,10 @@ class PolicyStudyConfig:
                 f"rollout seeds {self.first_seed}..{self.first_seed + self.trials - 1} overlap the "
                 f"demonstrations' candidate seeds {demo_seeds.start}..{demo_seeds.stop - 1}: keep them held out"
             )
-        if self.train_reader not in ("stock", "memory"):
-            raise ValueError(f"train_reader must be 'stock' or 'memory', got {self.train_reader!r}")
+        if self.train_reader not in TRAIN_READERS:
+            raise ValueError(
+                f"train_reader must be one of {sorted(TRAIN_READERS)}, got {self.train_reader!r}"
+            )
         if round(self.rate_hz) != self.rate_hz:
             raise ValueError(f"rate_hz is a dataset's fps, an integer; got {self.rate_hz}")
         self.rate_hz, self.timeout_s = float(self.rate_hz), float(self.timeout_s)

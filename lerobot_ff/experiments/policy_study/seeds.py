@@ -13,13 +13,13 @@ row's direction. The successes pool as counts.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
 from lerobot_ff.experiments.episode import BASELINE, label
+from lerobot_ff.experiments.policy_study.table import format_or_dash
 
 POOLED_TABLE_FILE = "table_ii_pooled.md"
 BANDS_FILE = "cumulative_success_seeds.png"
@@ -43,6 +43,15 @@ def check_seed_studies(documents: list[dict]) -> dict[int, dict]:
             raise ValueError(f"two studies of train_seed {settings['train_seed']}")
         by_seed[settings["train_seed"]] = document
     return dict(sorted(by_seed.items()))
+
+
+def _difference(summary: dict, baseline: dict) -> tuple[float, float]:
+    """A row's mean completion time minus the baseline's (s) and its Welch variance (s^2)."""
+    variance = (
+        summary["completion_var_s2"] / summary["successes"]
+        + baseline["completion_var_s2"] / baseline["successes"]
+    )
+    return summary["completion_mean_s"] - baseline["completion_mean_s"], variance
 
 
 def pooled_rows(documents: list[dict]) -> list[dict]:
@@ -71,32 +80,22 @@ def pooled_rows(documents: list[dict]) -> list[dict]:
             "p": None,
         }
         if row != BASELINE:
-            weights, differences = [], []
-            for seed, summary in per_seed.items():
-                base = summaries[seed][BASELINE]
-                if min(summary["successes"], base["successes"]) < 2:
-                    weights = None
-                    break
-                variance = (
-                    summary["completion_var_s2"] / summary["successes"]
-                    + base["completion_var_s2"] / base["successes"]
-                )
-                difference = summary["completion_mean_s"] - base["completion_mean_s"]
-                entry["difference_s"][seed] = difference
-                weights.append(1.0 / variance)
-                differences.append(difference)
-            if weights:
-                pooled = float(np.dot(weights, differences) / np.sum(weights))
-                se = float(np.sum(weights) ** -0.5)
+            compared = {  # seed -> (difference s, Welch variance s^2), where both sides have 2 successes
+                seed: _difference(summary, summaries[seed][BASELINE])
+                for seed, summary in per_seed.items()
+                if min(summary["successes"], summaries[seed][BASELINE]["successes"]) >= 2
+            }
+            entry["difference_s"] = {seed: difference for seed, (difference, _) in compared.items()}
+            if len(compared) == len(per_seed):
+                differences, variances = np.array(list(compared.values())).T
+                weights = 1.0 / variances
+                pooled = float(np.dot(weights, differences) / weights.sum())
+                se = float(weights.sum() ** -0.5)
                 z = pooled / se
                 p = stats.norm.cdf(z) if alternative == "less" else stats.norm.sf(z)
                 entry.update(pooled_difference_s=pooled, pooled_se_s=se, z=z, p=float(p))
         rows.append(entry)
     return rows
-
-
-def _fmt(value, spec: str) -> str:
-    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
 
 
 def pooled_table(documents: list[dict]) -> str:
@@ -112,15 +111,15 @@ def pooled_table(documents: list[dict]) -> str:
     ]
     for row in rows:
         counts = " / ".join(f"{row['successes'][s]}/{row['trials'][s]}" for s in seeds)
-        differences = " / ".join(_fmt(row["difference_s"].get(s), "+.2f") for s in seeds)
+        differences = " / ".join(format_or_dash(row["difference_s"].get(s), "+.2f") for s in seeds)
         pooled = row["pooled_difference_s"]
         direction = "increase" if row["welch_alternative"] == "greater" else "decrease"
         significant = "–" if row["p"] is None else ("yes" if row["p"] < 0.05 else "no") + f" ({direction})"
         lines.append(
             f"| {label(row['controller'])} | {counts} | {row['success_rate']:.0%} | "
             f"{'–' if row['controller'] == BASELINE else differences} | "
-            f"{'–' if pooled is None else f'{pooled:+.2f} ± {row["pooled_se_s"]:.2f}'} | {_fmt(row['z'], '.2f')} | "
-            f"{_fmt(row['p'], '.3g')} | {significant} |"
+            f"{'–' if pooled is None else f'{pooled:+.2f} ± {row["pooled_se_s"]:.2f}'} | {format_or_dash(row['z'], '.2f')} | "
+            f"{format_or_dash(row['p'], '.3g')} | {significant} |"
         )
     lines.append(
         "\nThe seed as a block: each seed's difference of means with Welch's variance, pooled by inverse "
@@ -140,10 +139,12 @@ def plot_seed_bands(documents: list[dict], path: str | Path) -> Path:
     return plot_cumulative_success_bands(episodes, horizon, path)
 
 
-def write_pooled_report(documents: list[dict], output_dir: Path) -> dict[str, Path]:
-    """``table_ii_pooled.md`` and ``cumulative_success_seeds.png`` of the studies in ``output_dir``."""
+def write_pooled_report(documents: list[dict], output_dir: Path) -> tuple[str, dict[str, Path]]:
+    """The pooled table, and ``table_ii_pooled.md`` and ``cumulative_success_seeds.png`` of the
+    studies written in ``output_dir``."""
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
-    table = output_dir / POOLED_TABLE_FILE
-    table.write_text(pooled_table(documents) + "\n")
-    return {"pooled_table": table, "seed_bands": plot_seed_bands(documents, output_dir / BANDS_FILE)}
+    table = pooled_table(documents)
+    path = output_dir / POOLED_TABLE_FILE
+    path.write_text(table + "\n")
+    return table, {"pooled_table": path, "seed_bands": plot_seed_bands(documents, output_dir / BANDS_FILE)}

@@ -34,8 +34,9 @@ STUDY_EPISODE_KEYS = (
 )
 
 
-def _fmt(value, spec: str) -> str:
-    return "–" if value is None else format(value, spec)
+def format_or_dash(value, spec: str) -> str:
+    """``value`` formatted with ``spec``, or a dash where it is None or NaN (not measured)."""
+    return "–" if value is None or value != value else format(value, spec)
 
 
 def table_ii(summaries: list[dict]) -> str:
@@ -55,14 +56,14 @@ def table_ii(summaries: list[dict]) -> str:
         paper_text = (
             "–"
             if paper is None
-            else f"{paper[0]:.2f}, {paper[1]:.2f}, {paper[2]}, {_fmt(paper[3], '.2f')}, {paper[4] or '–'}"
+            else f"{paper[0]:.2f}, {paper[1]:.2f}, {paper[2]}, {format_or_dash(paper[3], '.2f')}, {paper[4] or '–'}"
         )
         seam = s.get("seam_jump_mean_mps")
         rms = s["transfer_rms_mean_m"]
         lines.append(
-            f"| {label(s['controller'])} | {_fmt(s['completion_mean_s'], '.2f')} | "
-            f"{_fmt(s['completion_var_s2'], '.2f')} | {s['successes']} | {_fmt(s['welch_t_vs_baseline'], '.2f')} | "
-            f"{_fmt(p, '.3g')} | {significant} | {s['success_rate']:.0%} ({s['successes']}/{s['episodes']}) | "
+            f"| {label(s['controller'])} | {format_or_dash(s['completion_mean_s'], '.2f')} | "
+            f"{format_or_dash(s['completion_var_s2'], '.2f')} | {s['successes']} | {format_or_dash(s['welch_t_vs_baseline'], '.2f')} | "
+            f"{format_or_dash(p, '.3g')} | {significant} | {s['success_rate']:.0%} ({s['successes']}/{s['episodes']}) | "
             f"{s['force_peak_mean_n']:.1f} / {s['force_peak_max_n']:.1f} | "
             f"{'–' if rms is None else f'{rms * 1e3:.1f}'} | {'–' if seam is None else f'{seam * 1e3:.1f}'} | "
             f"{paper_text} |"

@@ -14,6 +14,7 @@ from lerobot_ff.experiments.policy_study.config import (
     DATASETS,
     EXPERIMENT,
     ROWS,
+    TRAIN_READERS,
     PolicyStudyConfig,
     cached,
     flat_options,
@@ -22,9 +23,6 @@ from lerobot_ff.experiments.policy_study.config import (
     repo_id,
     stage_key,
 )
-
-# train_reader -> the module run: stock lerobot-train, or it with the frames served from memory
-TRAINERS = {"stock": "lerobot.scripts.lerobot_train", "memory": "lerobot_ff.training"}
 
 
 def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_dir: Path) -> list[str]:
@@ -38,7 +36,7 @@ def train_command(config: PolicyStudyConfig, dataset: str, root: Path, output_di
     command = [
         sys.executable,
         "-m",
-        TRAINERS[config.train_reader],
+        TRAIN_READERS[config.train_reader],
         f"--dataset.repo_id={repo_id(dataset)}",
         f"--dataset.root={root}",
         f"--policy.type={config.policy_type}",
